@@ -1,0 +1,1 @@
+"""Agent classes: one per family; the configs in conf/algo make the algorithms."""

@@ -1,0 +1,174 @@
+"""What every actor-critic agent shares: the update schedule, the critic step, the actor step.
+
+An algorithm only decides (a) how it acts, (b) the critic target y (``td_target``) and (c) the
+policy loss (``policy_loss``); the loss object only sees ``td = y - Q``. All tensors carry the
+member axis E first; losses are summed over members, so one Adam over the stacked parameters
+equals E separate Adams (Adam is elementwise).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+from torch import Tensor, nn
+
+from asymq import seeding
+from asymq.buffer import Batch
+from asymq.envs import EnvSpec
+from asymq.losses import CriticLoss
+
+TARGETS = ("min", "mean")
+ACTOR_Q = ("first", "min", "mean")
+
+
+def reduce_critics(q: Tensor, how: str) -> Tensor:
+    """Combine K critics' values [E, K, B] into one [E, 1, B]: min (clipped double Q), mean, or first."""
+    if how == "min":
+        return q.amin(1, keepdim=True)
+    if how == "mean":
+        return q.mean(1, keepdim=True)
+    return q[:, :1]
+
+
+def polyak(online: nn.Module, target: nn.Module, tau: float) -> None:
+    """θ' ← τ θ + (1 − τ) θ'."""
+    with torch.no_grad():
+        torch._foreach_lerp_(list(target.parameters()), list(online.parameters()), tau)
+
+
+def frozen_copy(module: nn.Module) -> nn.Module:
+    import copy
+    target = copy.deepcopy(module)
+    target.requires_grad_(False)
+    return target
+
+
+class Agent(nn.Module):
+    """Base actor-critic agent over a population of E members.
+
+    Subclasses build ``self.actor``, ``self.critic`` and ``self.targets`` (pairs of online and
+    target modules), set ``self.optims`` and implement ``act``, ``td_target`` and ``policy_loss``.
+    """
+
+    polyak_every_critic_step = False  # SAC: after every critic update; DDPG/TD3: with the actor
+    actor_steps_per_update = 1        # SAC: policy_frequency actor steps each time (CleanRL)
+
+    def __init__(self, *, spec: EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device,
+                 name: str, num_critics: int, target: str, policy_frequency: int, learning_starts: int,
+                 buffer_size: int, batch_size: int, gamma: float, tau: float, lr: float,
+                 hidden: list[int], utd: float) -> None:
+        super().__init__()
+        self.name, self.members, self.device = name, len(seeds), device
+        self.num_critics, self.target_mode, self.policy_frequency = num_critics, target, policy_frequency
+        self.gamma, self.tau, self.lr, self.hidden = gamma, tau, lr, list(hidden)
+        self.obs_dim, self.act_dim = int(spec.obs_shape[0]), int(spec.act_shape[0])
+        self.register_buffer("act_low", torch.as_tensor(spec.act_low), persistent=False)
+        self.register_buffer("act_high", torch.as_tensor(spec.act_high), persistent=False)
+        self.register_buffer("act_scale", (self.act_high - self.act_low) / 2, persistent=False)
+        self.register_buffer("act_bias", (self.act_high + self.act_low) / 2, persistent=False)
+        self.loss = loss
+        self.init_gens = seeding.generators(seeds, "init")
+        self.explore_gens = seeding.generators(seeds, "explore", device)
+        self.update_gens = seeding.generators(seeds, "update", device)
+        # First step at which a member's critic loss was not finite (-1: none yet).
+        self.register_buffer("first_bad_step", torch.full((self.members,), -1, dtype=torch.long))
+        self.optims: dict[str, torch.optim.Optimizer] = {}
+        self.targets: list[tuple[nn.Module, nn.Module]] = []
+
+    @classmethod
+    def check(cls, *, num_critics: int, target: str, policy_frequency: int, batch_size: int, gamma: float,
+              tau: float, lr: float, utd: float, learning_starts: int, buffer_size: int, **rest: object) -> None:
+        """Raise ValueError with one sentence naming the fix for invalid hyperparameters."""
+        if not num_critics >= 1:
+            raise ValueError(f"algo.num_critics must be >= 1 (got {num_critics}).")
+        if target not in cls.valid_targets():
+            raise ValueError(f"algo.target must be one of {', '.join(cls.valid_targets())} (got {target}).")
+        for key, value in dict(policy_frequency=policy_frequency, batch_size=batch_size, buffer_size=buffer_size).items():
+            if not (isinstance(value, int) and value >= 1):
+                raise ValueError(f"algo.{key} must be a whole number >= 1 (got {value}).")
+        if not (isinstance(learning_starts, int) and learning_starts >= 0):
+            raise ValueError(f"algo.learning_starts must be a whole number >= 0 (got {learning_starts}).")
+        if not 0 <= gamma <= 1 or not 0 < tau <= 1 or not lr > 0:
+            raise ValueError(f"need 0 <= algo.gamma <= 1, 0 < algo.tau <= 1 and algo.lr > 0 (got {gamma}, {tau}, {lr}).")
+        if not utd > 0:
+            raise ValueError(f"algo.utd (critic updates per env step) must be > 0 (got {utd}).")
+
+    @classmethod
+    def valid_targets(cls) -> tuple[str, ...]:
+        return TARGETS
+
+    def adam(self, params: object) -> torch.optim.Adam:
+        return torch.optim.Adam(params, lr=self.lr, fused=True)
+
+    # --- acting ------------------------------------------------------------------------------
+    def random_action(self, n: int) -> Tensor:
+        """Uniform random actions [E, n, act] (the warm-up before learning_starts)."""
+        u = seeding.rand(self.explore_gens, (n, self.act_dim), self.device)
+        return self.act_low + u * (self.act_high - self.act_low)
+
+    def act(self, obs: Tensor, explore: bool) -> Tensor:
+        """Actions [E, n, act] for observations [E, n, obs]."""
+        raise NotImplementedError
+
+    # --- learning ----------------------------------------------------------------------------
+    def td_target(self, batch: Batch) -> Tensor:
+        """The critic target y, [E, 1, B] (or [E, K, B])."""
+        raise NotImplementedError
+
+    def policy_loss(self, obs: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
+        """Policy loss per member [E] and extra metrics."""
+        raise NotImplementedError
+
+    def update(self, sample: Callable[[], Batch], step: int, n_updates: int) -> dict[str, Tensor]:
+        """``n_updates`` critic updates on fresh batches, then the policy if ``step`` is due."""
+        metrics: dict[str, Tensor] = {}
+        batch = None
+        for _ in range(n_updates):
+            batch = sample()
+            metrics = self.critic_step(batch, step)
+            if self.polyak_every_critic_step:
+                self.update_targets()
+        if batch is not None and step % self.policy_frequency == 0:
+            for _ in range(self.actor_steps_per_update):
+                metrics.update(self.actor_step(batch.obs))
+            if not self.polyak_every_critic_step:
+                self.update_targets()
+        return metrics
+
+    def critic_step(self, batch: Batch, step: int) -> dict[str, Tensor]:
+        with torch.no_grad():
+            y = self.td_target(batch)
+        q = self.critic(batch.obs, batch.action)
+        loss, stats = self.loss(y - q)
+        self.optims["critic"].zero_grad(set_to_none=True)
+        loss.sum().backward()
+        self.optims["critic"].step()
+        with torch.no_grad():
+            bad = ~torch.isfinite(loss) & (self.first_bad_step < 0)
+            self.first_bad_step.masked_fill_(bad, step)
+        return {"critic_loss": loss.detach(), "q_mean": q.detach().mean((1, 2)), **stats}
+
+    def actor_step(self, obs: Tensor) -> dict[str, Tensor]:
+        self.critic.requires_grad_(False)  # the actor's gradient flows through Q, not into it
+        loss, extra = self.policy_loss(obs)
+        self.optims["actor"].zero_grad(set_to_none=True)
+        loss.sum().backward()
+        self.optims["actor"].step()
+        self.critic.requires_grad_(True)
+        return {"actor_loss": loss.detach(), **extra}
+
+    def update_targets(self) -> None:
+        for online, target in self.targets:
+            polyak(online, target, self.tau)
+
+    # --- checkpoints -------------------------------------------------------------------------
+    def checkpoint_state(self) -> dict:
+        return {"model": self.state_dict(), "optims": {k: o.state_dict() for k, o in self.optims.items()},
+                "gens": {"explore": seeding.get_states(self.explore_gens), "update": seeding.get_states(self.update_gens)}}
+
+    def load_checkpoint_state(self, state: dict) -> None:
+        self.load_state_dict(state["model"])
+        for k, o in self.optims.items():
+            o.load_state_dict(state["optims"][k])
+        seeding.set_states(self.explore_gens, state["gens"]["explore"])
+        seeding.set_states(self.update_gens, state["gens"]["update"])

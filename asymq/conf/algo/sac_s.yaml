@@ -1,0 +1,20 @@
+# SAC-S: SAC (CleanRL's sac_continuous_action.py) with a single critic (paper §5.1), automatic
+# entropy tuning. lr and learning_starts follow the paper (B.2), not CleanRL's SAC defaults
+# (q_lr 1e-3, learning_starts 5e3).
+_target_: asymq.agents.sac.SACAgent
+name: sac_s
+num_critics: 1
+target: min               # reduction over target critics: min | mean
+actor_q: min              # reduction over online critics in the policy loss: min | mean
+policy_frequency: 2       # every 2 env steps the actor and α take 2 steps (CleanRL)
+autotune: true            # tune α toward target_entropy
+alpha: 0.2                # α when autotune is false
+target_entropy: null      # null: -act_dim (CleanRL)
+learning_starts: 25000
+buffer_size: 1000000
+batch_size: 256
+gamma: 0.99
+tau: 0.005                # Polyak after every critic update (CleanRL's target_network_frequency 1)
+lr: 3.0e-4
+hidden: [256, 256]
+utd: 1

@@ -1,0 +1,36 @@
+# asymq's primary config. Groups pick the algorithm, the loss and the environment; the
+# optional `paper` file for the (algo, loss, env) triple sets the paper's defaults (Table 2's
+# temperatures); anything typed on the command line wins over all of these.
+defaults:
+  - _self_
+  - algo: ddpg
+  - loss: smse
+  - env: hopper
+  - launcher: basic
+  - optional paper: ${algo}_${loss}_${env}
+
+seed: 1
+device: auto              # auto | cpu | cuda
+total_steps: ${env.total_steps}   # environment transitions per run; per-env budgets in conf/env
+eval_every: 5000          # env steps between evaluations (TD3 paper's protocol)
+eval_episodes: 10         # paper B.2: "10 different random seeds", deterministic policy
+checkpoint_every: 100000  # env steps between checkpoints (the buffer is in them)
+log_every: 1000           # env steps per train.csv row
+threads: 1                # torch intra-op threads on CPU (2 threads on 256-wide GEMMs is slower here)
+
+wandb:
+  mode: disabled          # disabled | offline | online (offline needs no account or network)
+  project: asymq
+  entity: null
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}_${loss.name}_${env.name}_s${seed}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}   # named from the overrides, never a job number
+  job:
+    config:
+      override_dirname:
+        exclude_keys: [hydra.launcher, hydra.sweep.dir, launcher, wandb.mode, device, threads]
+  output_subdir: null     # asymq writes .hydra/ itself, after checking it overwrites nothing

@@ -1,0 +1,6 @@
+# Swimmer on gymnasium MuJoCo. The paper ran -v3 (mujoco-py, gone from gymnasium >= 1.2); v4 has
+# the same dynamics and is the default; env.version=v5 switches (other rewards; REFERENCE.md §3).
+name: swimmer
+version: v4
+id: Swimmer-${.version}
+total_steps: 1000000    # paper Table 1 / Fig 5

@@ -1,0 +1,3 @@
+# Mean squared TD error: the baseline (SMSE with T = ∞).
+_target_: asymq.losses.MSE
+name: mse

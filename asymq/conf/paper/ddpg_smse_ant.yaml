@@ -1,0 +1,4 @@
+# @package _global_
+# Paper Table 2: best DDPG+SMSE temperature on ant (the paper ran -v3).
+loss:
+  T: 20

@@ -1,0 +1,51 @@
+"""Evaluation episodes of the deterministic policy (paper B.2: separate envs, 10 seeds)."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from asymq import envs, seeding
+from asymq.agents.base import Agent
+
+
+class Evaluator:
+    """``episodes`` episodes per member, each on its own env instance with its own seed.
+
+    The seeds are fixed for the run (derived from the member's seed), so successive
+    evaluations compare policies on the same start states. All episodes step together with one
+    batched policy call per step.
+    """
+
+    def __init__(self, env_cfg: DictConfig, member_seeds: list[int], episodes: int) -> None:
+        self.envs = [[envs.make(env_cfg) for _ in range(episodes)] for _ in member_seeds]
+        self.seeds = [[seeding.derive(s, "eval", i) for i in range(episodes)] for s in member_seeds]
+
+    def __call__(self, agent: Agent, members: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Returns and lengths [E, episodes] (NaN for members not asked for)."""
+        E, n = len(self.envs), len(self.envs[0])
+        returns, lengths = np.full((E, n), np.nan), np.zeros((E, n), np.int64)
+        obs = None
+        active = np.zeros((E, n), bool)
+        for e in members:
+            for i, (env, seed) in enumerate(zip(self.envs[e], self.seeds[e])):
+                o, _ = env.reset(seed=seed)
+                if obs is None:
+                    obs = np.zeros((E, n, *o.shape), np.float32)
+                obs[e, i] = o
+                active[e, i] = True
+                returns[e, i] = 0.0
+        while active.any():
+            actions = agent.act(torch.as_tensor(obs, device=agent.device), explore=False).cpu().numpy()
+            for e, i in zip(*np.nonzero(active)):
+                o, r, terminated, truncated, _ = self.envs[e][i].step(actions[e, i])
+                obs[e, i] = o
+                returns[e, i] += r
+                lengths[e, i] += 1
+                active[e, i] = not (terminated or truncated)
+        return returns, lengths
+
+    def close(self) -> None:
+        for row in self.envs:
+            for env in row:
+                env.close()

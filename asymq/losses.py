@@ -1,0 +1,159 @@
+"""Critic losses on TD errors: the paper's one swap (DESIGN.md §6).
+
+Every loss sees TD errors ``td = y - Q(s, a)`` of shape ``[E, K, B]`` (members, critics, batch;
+negative td = over-estimation) and writes itself as per-sample weights ``u``:
+``loss = Σ_b u_b · td_b²``, summed over the K critics (each critic is fitted on its own batch)
+and returned per member ``[E]``. MSE is ``u = 1/B``.
+
+Loss parameters (``T``, ``clip``, ...) arrive as per-member tensors ``[E]``, so one population
+can hold several temperatures. Each loss also reports, per member: ``ebr`` (Eq 7, mean over
+critics), ``T``, and ``w_min``/``w_max``, the extreme weights times B (1 = uniform).
+
+A new loss is a subclass with a ``weights`` method (and ``check`` for its parameters) plus a
+YAML file in ``conf/loss/``; see the README.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+
+def ebr(w: Tensor) -> Tensor:
+    """Effective batch ratio (Eq 7): 1 / (B Σ w²) for weights w that sum to one over the last axis."""
+    return 1.0 / (w.shape[-1] * w.square().sum(-1))
+
+
+def softmax_weights(td: Tensor, T: Tensor, clip: Tensor) -> Tensor:
+    """softmax(clip(-td/T, -ln c, ln c)) over the batch (Eq 5 with Algorithm 1's clip)."""
+    bound = clip.log()[:, None, None]
+    return torch.softmax(torch.clamp(-td / T[:, None, None], -bound, bound), dim=-1)
+
+
+class CriticLoss(nn.Module):
+    """Base class: subclasses give per-sample weights ``u`` [E, K, B]."""
+
+    def weights(self, td: Tensor) -> Tensor:
+        raise NotImplementedError
+
+    def temperature(self, td: Tensor) -> Tensor:
+        """The temperature to log, per member (inf where the loss has none)."""
+        return td.new_full(td.shape[:1], math.inf)
+
+    @classmethod
+    def check(cls, **params: float | None) -> None:
+        """Raise ValueError with one sentence naming the fix when parameters are invalid."""
+
+    def forward(self, td: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
+        u = self.weights(td)
+        loss = (u * td.square()).sum(-1).sum(-1)
+        with torch.no_grad():
+            w = u / u.sum(-1, keepdim=True)
+            scaled = w * w.shape[-1]
+            stats = {
+                "ebr": ebr(w).mean(-1),
+                "T": self.temperature(td),
+                "w_min": scaled.amin((1, 2)),
+                "w_max": scaled.amax((1, 2)),
+            }
+        return loss, stats
+
+
+class MSE(CriticLoss):
+    """Mean squared TD error: u = 1/B."""
+
+    def weights(self, td: Tensor) -> Tensor:
+        return torch.full_like(td, 1.0 / td.shape[-1])
+
+
+class SMSE(CriticLoss):
+    """Softmax MSE (Eq 5, Fig 7): u = s.g.[softmax(clip(-td/T, ±ln c))]. T → ∞ is exactly MSE;
+    T < 0 mirrors the asymmetry (under-estimated samples weigh more). ``clip=None`` turns it off."""
+
+    def __init__(self, T: Tensor, clip: Tensor) -> None:
+        super().__init__()
+        self.register_buffer("T", T.clone())
+        self.register_buffer("clip", clip.clone(), persistent=False)
+
+    @classmethod
+    def check(cls, T: float, clip: float | None, **rest: float | None) -> None:
+        if T == 0:
+            raise ValueError(
+                "loss.T must be nonzero: positive T penalises over-estimation, negative T "
+                "under-estimation, and loss=mse is T = ∞."
+            )
+        if clip is not None and not clip > 1:
+            raise ValueError(f"loss.clip must be > 1 (it is the c in ±ln c; got {clip}), or null for no clip.")
+
+    def weights(self, td: Tensor) -> Tensor:
+        with torch.no_grad():
+            return softmax_weights(td, self.T, self.clip)
+
+    def temperature(self, td: Tensor) -> Tensor:
+        return self.T.clone()
+
+
+class L1(SMSE):
+    """L̂1 (Eq 8): SMSE's weighted sum with the gradient flowing through the softmax
+    (zero where the clip is active)."""
+
+    def weights(self, td: Tensor) -> Tensor:
+        return softmax_weights(td, self.T, self.clip)
+
+
+class L2(CriticLoss):
+    """L̂2 (Eq 8/16): u = T^(-sign td) / B. The paper writes a sum; the mean keeps MSE's scale,
+    so learning rates (and RMSprop's eps) mean the same as with MSE. T > 1 penalises
+    over-estimation; 0 < T < 1 mirrors it."""
+
+    def __init__(self, T: Tensor) -> None:
+        super().__init__()
+        self.register_buffer("T", T.clone())
+
+    @classmethod
+    def check(cls, T: float, **rest: float | None) -> None:
+        if not T > 0:
+            raise ValueError(f"loss.T must be > 0 for l2 (got {T}); the paper uses 1.5.")
+
+    def weights(self, td: Tensor) -> Tensor:
+        return self.T[:, None, None].pow(-torch.sign(td)) / td.shape[-1]
+
+    def temperature(self, td: Tensor) -> Tensor:
+        return self.T.clone()
+
+
+class SMSEStar(SMSE):
+    """SMSE* (Algorithm 1): SMSE whose T adapts every ``every`` critic updates from that update's
+    EBR (mean over critics): EBR < ebr_low → T·m, EBR > ebr_high → T/m (the paper's prose; its
+    Algorithm 1 prints the multiplier the other way round). T is per member and checkpointed."""
+
+    def __init__(self, T: Tensor, clip: Tensor, ebr_low: Tensor, ebr_high: Tensor,
+                 multiplier: Tensor, every: Tensor) -> None:
+        super().__init__(T, clip)
+        for name, value in dict(ebr_low=ebr_low, ebr_high=ebr_high, multiplier=multiplier).items():
+            self.register_buffer(name, value.clone(), persistent=False)
+        self.register_buffer("every", every.round().long(), persistent=False)
+        self.register_buffer("updates", torch.zeros_like(T, dtype=torch.long))
+
+    @classmethod
+    def check(cls, T: float, clip: float | None, ebr_low: float, ebr_high: float,
+              multiplier: float, every: float, **rest: float | None) -> None:
+        super().check(T=T, clip=clip)
+        if not ebr_low < ebr_high:
+            raise ValueError(f"loss.ebr_low must be below loss.ebr_high (got {ebr_low} >= {ebr_high}).")
+        if not multiplier > 1:
+            raise ValueError(f"loss.multiplier must be > 1 (got {multiplier}); T is multiplied or divided by it.")
+        if not (every >= 1 and float(every).is_integer()):
+            raise ValueError(f"loss.every must be a whole number of critic updates >= 1 (got {every}).")
+
+    def forward(self, td: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
+        loss, stats = super().forward(td)
+        with torch.no_grad():
+            self.updates += 1
+            due = self.updates % self.every == 0
+            e = stats["ebr"]
+            m = self.multiplier
+            factor = torch.where(e < self.ebr_low, m, torch.where(e > self.ebr_high, 1 / m, torch.ones_like(m)))
+            self.T.copy_(torch.where(due, self.T * factor, self.T))
+        return loss, stats

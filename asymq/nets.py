@@ -1,0 +1,107 @@
+"""Networks with a leading member axis E and an ensemble axis K (DESIGN.md §5).
+
+Every parameter is shaped ``[E, K, ...]`` (actors have K = 1), so a member's weights are
+``p[e]`` everywhere and a layer is one batched matmul over the E·K copies. Initialisation
+matches ``torch.nn.Linear``'s default (U(±1/√fan_in) for weight and bias), drawn for member e
+from its own generator, so a member's initial weights do not depend on its mates.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # CleanRL's SAC
+
+
+class EnsembleLinear(nn.Module):
+    """y = x W + b for E members × K copies: x [E, K, B, n_in] → [E, K, B, n_out]."""
+
+    def __init__(self, members: int, copies: int, n_in: int, n_out: int, gens: list[torch.Generator]) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(members, copies, n_in, n_out))
+        self.bias = nn.Parameter(torch.empty(members, copies, 1, n_out))
+        bound = 1.0 / math.sqrt(n_in)
+        with torch.no_grad():
+            for e, g in enumerate(gens):
+                self.weight[e].uniform_(-bound, bound, generator=g)
+                self.bias[e].uniform_(-bound, bound, generator=g)
+
+    def forward(self, x: Tensor) -> Tensor:
+        E, K, n_in, n_out = self.weight.shape
+        B = x.shape[-2]
+        y = torch.baddbmm(self.bias.view(E * K, 1, n_out), x.reshape(E * K, B, n_in), self.weight.view(E * K, n_in, n_out))
+        return y.view(E, K, B, n_out)
+
+
+class MLP(nn.Sequential):
+    """EnsembleLinear layers of ``sizes`` with ReLU between them (and after the last if asked)."""
+
+    def __init__(self, members: int, copies: int, sizes: list[int], gens: list[torch.Generator],
+                 relu_last: bool = False) -> None:
+        layers: list[nn.Module] = []
+        for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+            layers.append(EnsembleLinear(members, copies, n_in, n_out, gens))
+            if relu_last or i < len(sizes) - 2:
+                layers.append(nn.ReLU())
+        super().__init__(*layers)
+
+
+class QEnsemble(nn.Module):
+    """K critics Q(s, a) per member: obs [E, B, o], act [E, B, a] → [E, K, B]."""
+
+    def __init__(self, members: int, critics: int, obs_dim: int, act_dim: int, hidden: list[int],
+                 gens: list[torch.Generator]) -> None:
+        super().__init__()
+        self.critics = critics
+        self.net = MLP(members, critics, [obs_dim + act_dim, *hidden, 1], gens)
+
+    def forward(self, obs: Tensor, act: Tensor) -> Tensor:
+        x = torch.cat([obs, act], -1).unsqueeze(1)
+        x = x.expand(x.shape[0], self.critics, *x.shape[2:])
+        return self.net(x).squeeze(-1)
+
+
+class DeterministicActor(nn.Module):
+    """π(s) = tanh(MLP(s)) · scale + bias (CleanRL's DDPG/TD3 actor): obs [E, B, o] → [E, B, a]."""
+
+    def __init__(self, members: int, obs_dim: int, act_dim: int, hidden: list[int], scale: Tensor,
+                 bias: Tensor, gens: list[torch.Generator]) -> None:
+        super().__init__()
+        self.net = MLP(members, 1, [obs_dim, *hidden, act_dim], gens)
+        self.register_buffer("scale", scale, persistent=False)
+        self.register_buffer("offset", bias, persistent=False)
+
+    def forward(self, obs: Tensor) -> Tensor:
+        return torch.tanh(self.net(obs.unsqueeze(1)).squeeze(1)) * self.scale + self.offset
+
+
+class GaussianActor(nn.Module):
+    """CleanRL's SAC actor: a tanh-squashed Gaussian with log σ squashed into [-5, 2]."""
+
+    def __init__(self, members: int, obs_dim: int, act_dim: int, hidden: list[int], scale: Tensor,
+                 bias: Tensor, gens: list[torch.Generator]) -> None:
+        super().__init__()
+        self.trunk = MLP(members, 1, [obs_dim, *hidden], gens, relu_last=True)
+        self.mean = EnsembleLinear(members, 1, hidden[-1], act_dim, gens)
+        self.log_std = EnsembleLinear(members, 1, hidden[-1], act_dim, gens)
+        self.register_buffer("scale", scale, persistent=False)
+        self.register_buffer("offset", bias, persistent=False)
+
+    def forward(self, obs: Tensor) -> tuple[Tensor, Tensor]:
+        h = self.trunk(obs.unsqueeze(1))
+        log_std = torch.tanh(self.log_std(h).squeeze(1))
+        log_std = LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (log_std + 1)
+        return self.mean(h).squeeze(1), log_std
+
+    def sample(self, obs: Tensor, noise: Tensor) -> tuple[Tensor, Tensor]:
+        """Reparameterised action and its log-probability [E, B] for standard-normal ``noise``."""
+        mean, log_std = self(obs)
+        y = torch.tanh(mean + log_std.exp() * noise)
+        log_prob = -0.5 * noise.square() - log_std - 0.5 * math.log(2 * math.pi)
+        log_prob = log_prob - torch.log(self.scale * (1 - y.square()) + 1e-6)
+        return y * self.scale + self.offset, log_prob.sum(-1)
+
+    def deterministic(self, obs: Tensor) -> Tensor:
+        return torch.tanh(self(obs)[0]) * self.scale + self.offset

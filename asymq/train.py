@@ -1,0 +1,178 @@
+"""Build everything from run configs and train them: a lone run, or a population of runs that
+differ only in seed and loss parameters (DESIGN.md §2, §5). Bad input fails here, in a second,
+before any environment or network exists.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import torch
+from hydra.utils import get_class
+from omegaconf import DictConfig, OmegaConf
+
+from asymq import checkpoint, envs
+from asymq.buffer import ReplayBuffer
+from asymq.losses import CriticLoss
+from asymq.recorder import Recorder, read_summary
+from asymq.trainer import Trainer
+
+log = logging.getLogger("asymq")
+RESUME_IGNORED = ("device", "threads", "wandb")  # may change between a run and its resume
+
+
+class ConfigError(ValueError):
+    """Bad input, reported as one sentence that names the fix."""
+
+
+# --- validation ------------------------------------------------------------------------------
+def loss_params(loss_cfg: DictConfig) -> dict[str, float | None]:
+    return {k: v for k, v in loss_cfg.items() if k not in ("_target_", "name")}
+
+
+def resolve_device(device: str) -> torch.device:
+    if device not in ("auto", "cpu", "cuda"):
+        raise ConfigError(f"device must be auto, cpu or cuda (got {device}).")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device=cuda but this machine has no usable CUDA GPU; use device=cpu or device=auto.")
+    return torch.device("cuda" if device == "cuda" or (device == "auto" and torch.cuda.is_available()) else "cpu")
+
+
+def validate(cfg: DictConfig) -> None:
+    """Every check that needs only the config; raises ConfigError."""
+    try:
+        loss_cls, algo_cls = get_class(cfg.loss._target_), get_class(cfg.algo._target_)
+        loss_cls.check(**loss_params(cfg.loss))
+        algo_cls.check(**{k: v for k, v in cfg.algo.items() if k != "_target_"})
+        envs.check(cfg.env)
+    except (ValueError, ImportError) as err:
+        raise ConfigError(str(err)) from None
+    if not int(cfg.total_steps) > int(cfg.algo.learning_starts):
+        raise ConfigError(f"total_steps ({cfg.total_steps}) must exceed algo.learning_starts "
+                          f"({cfg.algo.learning_starts}): raise total_steps or lower algo.learning_starts.")
+    for key in ("eval_every", "eval_episodes", "checkpoint_every", "log_every", "threads"):
+        if not (isinstance(cfg[key], int) and cfg[key] >= 1):
+            raise ConfigError(f"{key} must be a whole number >= 1 (got {cfg[key]}).")
+    if cfg.wandb.mode not in ("disabled", "offline", "online"):
+        raise ConfigError(f"wandb.mode must be disabled, offline or online (got {cfg.wandb.mode}).")
+    resolve_device(cfg.device)
+
+
+def shape_key(cfg: DictConfig) -> dict:
+    """What members of one population must share: everything but seed and loss parameters."""
+    c = OmegaConf.to_container(cfg, resolve=True)
+    c.pop("seed")
+    c["loss"] = {k: c["loss"][k] for k in ("_target_", "name")}
+    return c
+
+
+def check_population(cfgs: list[DictConfig]) -> None:
+    first = shape_key(cfgs[0])
+    for cfg in cfgs[1:]:
+        other = shape_key(cfg)
+        if other != first:
+            keys = sorted(k for k in set(first) | set(other) if first.get(k) != other.get(k))
+            raise ConfigError(f"runs in one population may differ only in seed and loss parameters, "
+                              f"not in {', '.join(keys)}; train them separately.")
+
+
+def config_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for k in sorted(set(a) | set(b)):
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            keys += config_diff(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            keys.append(prefix + k)
+    return keys
+
+
+def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
+    """True when ``run_dir`` holds a checkpoint to resume; refuses finished runs and resumes
+    with another config, so nothing already written is overwritten."""
+    summary = read_summary(run_dir)
+    if summary and summary.get("status") == "finished":
+        raise ConfigError(f"{run_dir} already holds a finished run; choose another hydra.run.dir "
+                          f"(or delete that directory to redo it).")
+    saved = run_dir / ".hydra" / "config.yaml"
+    if not (run_dir / checkpoint.FILE).exists() or not saved.exists():
+        return False
+    old, new = (OmegaConf.to_container(c, resolve=True) for c in (OmegaConf.load(saved), cfg))
+    for key in RESUME_IGNORED:
+        old.pop(key, None), new.pop(key, None)
+    diff = config_diff(old, new)
+    if diff:
+        raise ConfigError(f"{run_dir} holds a checkpoint of a run with other settings ({', '.join(diff)}); "
+                          f"resume it with the same overrides or choose another hydra.run.dir.")
+    return True
+
+
+# --- building --------------------------------------------------------------------------------
+def build_loss(loss_cfgs: list[DictConfig]) -> CriticLoss:
+    """One loss object for the population: each parameter becomes a per-member tensor [E]."""
+    params = [loss_params(c) for c in loss_cfgs]
+    tensors = {k: torch.tensor([math.inf if p[k] is None else float(p[k]) for p in params]) for k in params[0]}
+    return get_class(loss_cfgs[0]._target_)(**tensors)
+
+
+def member_info(cfg: DictConfig, device: torch.device, members: int) -> dict:
+    return {"algo": cfg.algo.name, "loss": cfg.loss.name, "env": cfg.env.name, "env_id": cfg.env.id,
+            "seed": int(cfg.seed), "total_steps": int(cfg.total_steps), "device": str(device), "members": members}
+
+
+def wandb_group(cfg: DictConfig) -> str:
+    params = ",".join(f"{k}={v}" for k, v in loss_params(cfg.loss).items())
+    return f"{cfg.env.id}/{cfg.algo.name}/{cfg.loss.name}" + (f"({params})" if params else "")
+
+
+def save_hydra_files(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None,
+                     hydra_cfg: DictConfig | None = None) -> None:
+    """The run's composed config (resolved), as Hydra would write it; left alone when present."""
+    hydra_dir = run_dir / ".hydra"
+    hydra_dir.mkdir(parents=True, exist_ok=True)
+    if not (hydra_dir / "config.yaml").exists():
+        OmegaConf.save(cfg, hydra_dir / "config.yaml", resolve=True)
+        if overrides is not None:
+            OmegaConf.save(OmegaConf.create(list(overrides)), hydra_dir / "overrides.yaml")
+        if hydra_cfg is not None:
+            OmegaConf.save(OmegaConf.create({"hydra": hydra_cfg}), hydra_dir / "hydra.yaml")
+
+
+def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str]] | None = None,
+          hydra_cfg: DictConfig | None = None) -> list[float | None]:
+    """Train ``cfgs`` as one population, member i writing into ``run_dirs[i]``; returns the final
+    evaluation return of each member (None where it failed)."""
+    for cfg in cfgs:
+        validate(cfg)
+    check_population(cfgs)
+    run_dirs = [Path(d) for d in run_dirs]
+    resume = [check_run_dir(cfg, d) for cfg, d in zip(cfgs, run_dirs)]
+    if any(resume) and not all(resume):
+        raise ConfigError("some members of this population have checkpoints and some do not; train them separately.")
+    for i, (cfg, d) in enumerate(zip(cfgs, run_dirs)):
+        save_hydra_files(cfg, d, overrides[i] if overrides else None, hydra_cfg)
+
+    cfg = cfgs[0]
+    device = resolve_device(cfg.device)
+    torch.set_num_threads(int(cfg.threads))
+    seeds = [int(c.seed) for c in cfgs]
+    states = [checkpoint.load(d / checkpoint.FILE) for d in run_dirs] if all(resume) else None
+    if states and len({int(s["step"]) for s in states}) > 1:
+        raise ConfigError("the members' checkpoints are at different steps; train them separately.")
+    step = int(states[0]["step"]) if states else 0
+
+    spec = envs.spec_of(cfg.env)
+    algo = OmegaConf.to_container(cfg.algo, resolve=True)
+    agent = get_class(algo.pop("_target_"))(**algo, spec=spec, loss=build_loss([c.loss for c in cfgs]),
+                                            seeds=seeds, device=device)
+    capacity = min(int(cfg.algo.buffer_size), 2 * int(cfg.total_steps) + 16)
+    buffer = ReplayBuffer(len(seeds), capacity, spec.obs_shape, spec.act_shape, device)
+    extra = tuple(getattr(agent, "extra_metrics", ()))
+    recorders = [Recorder(d, member_info(c, device, len(cfgs)), extra, step, OmegaConf.to_container(c.wandb),
+                          wandb_group(c), OmegaConf.to_container(c, resolve=True)) for c, d in zip(cfgs, run_dirs)]
+    trainer = Trainer(cfg, agent, buffer, recorders, run_dirs, seeds)
+    if states:
+        trainer.load_checkpoints(states)
+        log.info("resumed %d run(s) from step %d", len(cfgs), step)
+    return trainer.run()
