@@ -36,7 +36,7 @@ class Evaluator:
                 active[e, i] = True
                 returns[e, i] = 0.0
         while active.any():
-            actions = agent.act(torch.as_tensor(obs, device=agent.device), explore=False).cpu().numpy()
+            actions = np.nan_to_num(agent.act(torch.as_tensor(obs, device=agent.device), explore=False).cpu().numpy())
             for e, i in zip(*np.nonzero(active)):
                 o, r, terminated, truncated, _ = self.envs[e][i].step(actions[e, i])
                 obs[e, i] = o

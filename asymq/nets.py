@@ -30,6 +30,10 @@ class EnsembleLinear(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         E, K, n_in, n_out = self.weight.shape
+        if n_out == 1:
+            # A batched matrix-vector product sums in an order that depends on the batch count
+            # (E·K = 1 takes another kernel); a plain sum does not, so members stay independent.
+            return (x * self.weight.transpose(-1, -2)).sum(-1, keepdim=True) + self.bias
         B = x.shape[-2]
         y = torch.baddbmm(self.bias.view(E * K, 1, n_out), x.reshape(E * K, B, n_in), self.weight.view(E * K, n_in, n_out))
         return y.view(E, K, B, n_out)

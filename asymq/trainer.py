@@ -8,6 +8,7 @@ transitions done (t + 1).
 """
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import time
@@ -25,7 +26,9 @@ from asymq.buffer import ReplayBuffer
 from asymq.evaluation import Evaluator
 from asymq.recorder import Recorder
 
+log = logging.getLogger("asymq")
 CHECKPOINT_VERSION = 1
+CURRENT_VALUE = ("T", "alpha")  # logged as their value at the end of the interval; the rest as means
 
 
 class Trainer:
@@ -78,7 +81,8 @@ class Trainer:
         counts: dict[str, int] = {}
         last_eval = math.nan
         interval_start, interval_step = time.time(), self.step
-        bar = tqdm(total=self.total_steps, initial=self.step, unit="step", dynamic_ncols=True,
+        started, first_step = interval_start, self.step
+        bar = tqdm(total=self.total_steps, initial=self.step, unit="step",
                    disable=not sys.stderr.isatty(), mininterval=1.0)
         try:
             while self.step < self.total_steps and self.alive.any():
@@ -97,8 +101,9 @@ class Trainer:
                     n = math.floor(self.credit)
                     self.credit -= n
                     for k, v in agent.update(sample, t, n).items():
-                        sums[k] = sums[k] + v if k in sums else v.clone()
-                        counts[k] = counts.get(k, 0) + 1
+                        last = k in CURRENT_VALUE or k not in sums
+                        sums[k] = v.clone() if last else sums[k] + v
+                        counts[k] = 1 if k in CURRENT_VALUE else counts.get(k, 0) + 1
                 self.step = t + 1
                 bar.update(1)
                 if self.step % log_every == 0 or self.step == self.total_steps:
@@ -108,8 +113,13 @@ class Trainer:
                     interval_start, interval_step = time.time(), self.step
                     self._check_finite()
                 if self.step % eval_every == 0 or self.step == self.total_steps:
+                    self._check_finite()
                     last_eval = self._evaluate()
                     bar.set_postfix(eval_return=f"{last_eval:.1f}")
+                    if bar.disable:  # no terminal (SLURM logs, CI): one line per evaluation instead
+                        rate = (self.step - first_step) / max(time.time() - started, 1e-9)
+                        log.info("step %d/%d  %.0f steps/s  ETA %.0f min  eval return %.1f", self.step,
+                                 self.total_steps, rate, (self.total_steps - self.step) / rate / 60, last_eval)
                 if self.step % ckpt_every == 0 and self.step < self.total_steps:
                     self.save_checkpoint()
         except BaseException as err:

@@ -1,0 +1,113 @@
+"""Update time of DDPG with MSE vs SMSE at Hopper sizes (batch 256), and end-to-end training speed.
+
+    python benchmarks/update_time.py [--updates 2000] [--steps 3000]
+
+Part 1 times ``agent.update`` (one critic update per env step, the actor and targets every 2nd,
+as in training) on a buffer of real Hopper-v4 transitions; MSE and SMSE alternate in blocks so
+drift on a shared machine hits both alike, and the ratio is what to read (the paper's claim,
+Fig 10: SMSE adds almost nothing). Part 2 trains DDPG+SMSE on Hopper-v4 through the real
+trainer and reports env steps/s after the warm-up (one member, one thread, CPU unless a GPU is
+there).
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from hydra.utils import get_class
+from omegaconf import OmegaConf
+
+from asymq import envs, seeding
+from asymq.buffer import ReplayBuffer
+from asymq.config import compose
+from asymq.train import build_loss, resolve_device, train
+
+
+def hopper_buffer(spec: envs.EnvSpec, device: torch.device, n: int = 20_000) -> ReplayBuffer:
+    """``n`` transitions of a uniformly random policy on Hopper-v4."""
+    cfg = compose(["env=hopper"])
+    vec, obs = envs.make_vector(cfg.env, [0])
+    buffer = ReplayBuffer(1, n + 2000, spec.obs_shape, spec.act_shape, device)
+    buffer.start(obs)
+    rng = np.random.default_rng(0)
+    for _ in range(n):
+        action = rng.uniform(spec.act_low, spec.act_high, size=(1, *spec.act_shape)).astype(np.float32)
+        nxt, r, term, trunc, info = vec.step(action)
+        done = term | trunc
+        buffer.add(action, r, term, envs.final_obs(nxt, done, info), done, nxt)
+    vec.close()
+    return buffer
+
+
+def make_agent(loss: str, spec: envs.EnvSpec, device: torch.device):
+    cfg = compose(["algo=ddpg", f"loss={loss}", "env=hopper"])
+    algo = OmegaConf.to_container(cfg.algo, resolve=True)
+    return get_class(algo.pop("_target_"))(**algo, spec=spec, loss=build_loss([cfg.loss]), seeds=[1], device=device)
+
+
+def time_updates(agent, buffer: ReplayBuffer, updates: int, first_step: int) -> float:
+    """Seconds per env step's worth of updates (critic every step, actor every 2nd)."""
+    gens = seeding.generators([0], "replay", agent.device)
+    sample = lambda: buffer.sample(256, gens)  # noqa: E731
+    if agent.device.type == "cuda":
+        torch.cuda.synchronize()
+    t0 = time.perf_counter()
+    for step in range(first_step, first_step + updates):
+        agent.update(sample, step, 1)
+    if agent.device.type == "cuda":
+        torch.cuda.synchronize()
+    return (time.perf_counter() - t0) / updates
+
+
+def update_time(updates: int, device: torch.device) -> None:
+    spec = envs.spec_of(compose(["env=hopper"]).env)
+    buffer = hopper_buffer(spec, device)
+    agents = {name: make_agent(name, spec, device) for name in ("mse", "smse")}
+    for agent in agents.values():  # warm-up: allocator, kernels, Adam state
+        time_updates(agent, buffer, 100, 0)
+    blocks = {name: [] for name in agents}
+    for b in range(10):
+        for name, agent in agents.items():
+            blocks[name].append(time_updates(agent, buffer, updates // 10, 100 + b * updates))
+    ms = {name: statistics.median(v) * 1e3 for name, v in blocks.items()}
+    print(f"DDPG update per env step, Hopper-v4 sizes, batch 256, {device}, {torch.get_num_threads()} thread(s):")
+    for name, v in ms.items():
+        print(f"  {name:5s} {v:7.3f} ms  (median of 10 blocks of {updates // 10})")
+    print(f"  SMSE / MSE = {ms['smse'] / ms['mse']:.3f}  (SMSE adds {ms['smse'] - ms['mse']:+.3f} ms)")
+
+
+def end_to_end(steps: int, device: torch.device) -> None:
+    warmup = 1000
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = compose(["algo=ddpg", "loss=smse", "env=hopper", f"total_steps={warmup + steps}",
+                       f"algo.learning_starts={warmup}", f"eval_every={warmup + steps}", "eval_episodes=1",
+                       "log_every=500", f"device={device.type}"])
+        t0 = time.perf_counter()
+        train([cfg], [Path(tmp) / "run"])
+        wall = time.perf_counter() - t0
+        df = pd.read_csv(Path(tmp) / "run" / "train.csv")
+    trained = df[df.step > warmup + 500]  # intervals wholly after the warm-up
+    print(f"End-to-end DDPG+SMSE on Hopper-v4, {device}: {trained.sps.mean():.0f} env steps/s after "
+          f"{warmup} warm-up steps (mean over {len(trained)} intervals of 500; whole run {wall:.0f} s)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--updates", type=int, default=2000)
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--device", default="auto")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    device = resolve_device(args.device)
+    update_time(args.updates, device)
+    end_to_end(args.steps, device)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,44 @@
+"""Shared helpers: compose short pendulum runs and train them in-process or through the CLI."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from asymq.config import compose
+from asymq.recorder import TIMING_COLUMNS, read_summary
+
+os.environ.setdefault("WANDB_MODE", "disabled")
+SHORT = ["env=pendulum", "total_steps=500", "algo.learning_starts=200", "eval_every=250", "eval_episodes=2",
+         "log_every=100", "checkpoint_every=100000"]
+
+
+def short_cfg(*overrides: str):
+    return compose([*SHORT, *overrides])
+
+
+def cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python -m asymq args...`` in ``cwd``."""
+    env = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
+    return subprocess.run([sys.executable, "-m", "asymq", *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def without_timing(path: Path) -> pd.DataFrame:
+    df = pd.read_csv(path)
+    return df.drop(columns=[c for c in TIMING_COLUMNS if c in df.columns])
+
+
+def summary(run_dir: Path) -> dict:
+    s = read_summary(run_dir)
+    assert s is not None, f"no summary.json in {run_dir}"
+    return s
+
+
+@pytest.fixture
+def tmp_run(tmp_path: Path) -> Path:
+    return tmp_path / "run"

@@ -1,0 +1,137 @@
+"""Tier 2/3 through the real CLI: bad input, the headline command, resume after SIGKILL, W&B
+offline, and multiruns with Hydra's basic launcher and submitit_local."""
+from __future__ import annotations
+
+import fcntl
+import os
+import pty
+import select
+import signal
+import struct
+import subprocess
+import sys
+import termios
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import SHORT, cli, summary
+
+
+@pytest.mark.parametrize("overrides, words", [
+    (["loss.T=0"], "loss.T must be nonzero"),
+    (["loss=l2", "loss.T=0"], "loss.T must be > 0 for l2"),
+    (["loss.clip=1"], "loss.clip must be > 1"),
+    (["loss=smse_star", "loss.ebr_low=0.99"], "loss.ebr_low must be below loss.ebr_high"),
+    (["loss=smse_star", "loss.multiplier=1"], "loss.multiplier must be > 1"),
+    (["total_steps=1000"], "total_steps (1000) must exceed algo.learning_starts (25000)"),
+    (["device=cuda"], "no usable CUDA GPU; use device=cpu"),
+    (["algo.num_critics=0"], "algo.num_critics must be >= 1"),
+    (["env.version=v9"], "not a registered gymnasium environment"),
+    (["algo=nope"], "sac_d"),
+    (["loss=nope"], "smse_star"),
+    (["env=nope"], "halfcheetah"),
+    (["loss.tau=1"], "Key 'tau' is not in struct"),
+])
+def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
+    if "device=cuda" in overrides and __import__("torch").cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    t0 = time.time()
+    out = cli(f"hydra.run.dir={tmp_path / 'run'}", "env=hopper", *overrides, cwd=tmp_path, timeout=60)
+    assert out.returncode != 0
+    assert time.time() - t0 < 10
+    assert words in out.stderr, out.stderr
+    assert not (tmp_path / "run" / "train.csv").exists()
+
+
+def test_headline_command_starts_with_the_paper_settings_and_a_progress_bar(tmp_path):
+    """``python -m asymq`` with no arguments: DDPG + SMSE (T=3, Table 2) on Hopper-v4 for 1M steps,
+    showing a progress bar on a terminal; stopped once it has made progress."""
+    pid, fd = pty.fork()
+    if pid == 0:  # child: the command, on a 120-column pseudo-terminal, from another directory
+        fcntl.ioctl(1, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+        os.chdir(tmp_path)
+        os.environ["WANDB_MODE"] = "disabled"
+        os.execv(sys.executable, [sys.executable, "-m", "asymq", "hydra.run.dir=headline"])
+    output, deadline = b"", time.time() + 120
+    run = tmp_path / "headline"
+    try:
+        while time.time() < deadline:
+            if select.select([fd], [], [], 0.5)[0]:
+                try:
+                    output += os.read(fd, 4096)
+                except OSError:
+                    break
+            if (run / "train.csv").exists() and len(pd.read_csv(run / "train.csv")) >= 2 and b"step/s" in output:
+                break
+    finally:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+    text = output.decode(errors="replace")
+    assert "step/s" in text and "/1000000" in text, text[-2000:]
+    config = (run / ".hydra" / "config.yaml").read_text()
+    for line in ("name: ddpg", "name: smse", "T: 3", "id: Hopper-v4", "total_steps: 1000000"):
+        assert line in config, line
+    assert summary(run)["status"] == "running"
+
+
+def test_resume_after_sigkill_finishes_with_every_step_once(tmp_path):
+    run = tmp_path / "run"
+    args = [f"hydra.run.dir={run}", "env=pendulum", "total_steps=3000", "algo.learning_starts=300",
+            "eval_every=1000", "eval_episodes=1", "checkpoint_every=1000", "log_every=100"]
+    env = {**os.environ, "WANDB_MODE": "disabled"}
+    proc = subprocess.Popen([sys.executable, "-m", "asymq", *args], cwd=tmp_path, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 240
+        while not (run / "checkpoint.pt").exists() and time.time() < deadline:
+            time.sleep(0.2)
+        assert (run / "checkpoint.pt").exists()
+        while len(pd.read_csv(run / "train.csv")) < 13 and time.time() < deadline:  # past the checkpoint
+            time.sleep(0.2)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert summary(run)["status"] == "running"
+    out = cli(*args, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    s = summary(run)
+    assert s["status"] == "finished" and s["resumed_from_step"] in (1000, 2000)
+    assert list(pd.read_csv(run / "train.csv").step) == list(range(100, 3001, 100))
+    assert list(pd.read_csv(run / "eval.csv").step) == [1000, 2000, 3000]
+    assert (run / "model.pt").exists() and not (run / "checkpoint.pt").exists()
+
+
+def test_wandb_offline_writes_a_run_without_network(tmp_path):
+    run = tmp_path / "run"
+    out = cli(f"hydra.run.dir={run}", *SHORT, "wandb.mode=offline", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    runs = list((run / "wandb").glob("offline-run-*"))
+    assert len(runs) == 1 and list(runs[0].glob("run-*.wandb"))
+    assert summary(run)["status"] == "finished"
+
+
+def _finished_runs(sweep: Path, keys: tuple[str, ...]) -> list[str]:
+    """The finished runs' directory names (Hydra's override_dirname), cut down to ``keys``."""
+    names = [p.parent.name for p in sweep.glob("*/summary.json") if summary(p.parent)["status"] == "finished"]
+    return sorted(",".join(kv for kv in n.split(",") if kv.split("=")[0] in keys) for n in names)
+
+
+def test_multirun_basic_launcher(tmp_path):
+    sweep = tmp_path / "sweep"
+    out = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, "loss.T=3,5", "seed=1,2", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert _finished_runs(sweep, ("loss.T", "seed")) == [
+        "loss.T=3,seed=1", "loss.T=3,seed=2", "loss.T=5,seed=1", "loss.T=5,seed=2"]
+    [run] = [p for p in sweep.iterdir() if "loss.T=5" in p.name and "seed=2" in p.name]
+    assert "- seed=2" in (run / ".hydra" / "overrides.yaml").read_text()
+
+
+@pytest.mark.parametrize("launcher", ["hydra/launcher=submitit_local", "launcher=submitit_local"])
+def test_multirun_submitit_local(launcher, tmp_path):
+    sweep = tmp_path / "sweep"
+    out = cli("-m", f"hydra.sweep.dir={sweep}", launcher, *SHORT, "loss.T=3,5", cwd=tmp_path, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert _finished_runs(sweep, ("loss.T",)) == ["loss.T=3", "loss.T=5"]

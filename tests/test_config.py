@@ -1,0 +1,91 @@
+"""Tier 1: every config composes and validates; the paper's defaults arrive without typing them."""
+import itertools
+
+import pytest
+from omegaconf import OmegaConf
+
+from asymq.config import CONF_DIR, compose
+from asymq.train import ConfigError, validate
+
+ALGOS = ["ddpg", "td3", "sac_s", "sac_d"]
+LOSSES = ["mse", "smse", "smse_star", "l1", "l2"]
+ENVS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid", "swimmer", "pendulum"]
+TABLE2 = {  # paper Table 2: (DDPG+SMSE, SAC-S+SMSE)
+    "ant": (20, 5), "walker2d": (3, 5), "hopper": (3, 5), "swimmer": (50, 10), "humanoid": (20, 5),
+    "halfcheetah": (50, 50)}
+
+
+def test_group_files_are_exactly_the_documented_choices():
+    for group, names in (("algo", ALGOS), ("loss", LOSSES), ("env", ENVS)):
+        assert sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml")) == sorted(names)
+
+
+@pytest.mark.parametrize("algo, loss", itertools.product(ALGOS, LOSSES))
+def test_every_algo_loss_env_composes_and_validates(algo, loss):
+    for env in ENVS:
+        cfg = compose([f"algo={algo}", f"loss={loss}", f"env={env}"])
+        validate(cfg)
+        assert cfg.algo.name == algo and cfg.loss.name == loss and cfg.env.name == env
+
+
+def test_headline_defaults():
+    cfg = compose()
+    assert (cfg.algo.name, cfg.loss.name, cfg.env.id) == ("ddpg", "smse", "Hopper-v4")
+    assert cfg.loss.T == 3 and cfg.loss.clip == 2 and cfg.total_steps == 1_000_000
+    assert cfg.eval_episodes == 10 and cfg.wandb.mode == "disabled" and cfg.device == "auto"
+    assert cfg.algo.learning_starts == 25_000 and cfg.algo.lr == 3e-4 and cfg.algo.policy_frequency == 2
+
+
+@pytest.mark.parametrize("env", sorted(TABLE2))
+def test_table2_temperatures_are_the_defaults_and_the_command_line_wins(env):
+    ddpg_T, sac_T = TABLE2[env]
+    assert compose(["algo=ddpg", "loss=smse", f"env={env}"]).loss.T == ddpg_T
+    assert compose(["algo=sac_s", "loss=smse", f"env={env}"]).loss.T == sac_T
+    assert compose(["algo=ddpg", "loss=smse", f"env={env}", "loss.T=7"]).loss.T == 7
+    assert compose(["algo=td3", "loss=smse", f"env={env}"]).loss.T == 10  # no paper value: the loss's own
+    assert compose(["algo=ddpg", "loss=l2", f"env={env}"]).loss.T == 1.5
+
+
+def test_step_budgets_and_versions_come_from_env_files():
+    for env in ENVS:
+        cfg = compose([f"env={env}"])
+        expected = {"ant": 1_500_000, "pendulum": 30_000}.get(env, 1_000_000)
+        assert cfg.total_steps == expected
+        assert "#" in (CONF_DIR / "env" / f"{env}.yaml").read_text().split("total_steps:")[1].split("\n")[0]
+    assert compose(["env=walker2d", "env.version=v5"]).env.id == "Walker2d-v5"
+    assert compose(["env=ant", "total_steps=5000"]).total_steps == 5000
+
+
+def test_the_cli_keys_users_type_exist():
+    cfg = compose(["loss=smse_star"])
+    for key in ("seed", "device", "total_steps", "algo.learning_starts", "algo.policy_frequency",
+                "algo.num_critics", "algo.target", "eval_every", "eval_episodes", "checkpoint_every",
+                "wandb.mode", "wandb.project", "loss.T", "loss.clip", "loss.ebr_low", "loss.ebr_high",
+                "loss.multiplier", "loss.every"):
+        assert OmegaConf.select(cfg, key, default="missing") != "missing", key
+    assert cfg.loss.every == cfg.algo.policy_frequency == 2
+    assert compose(["loss=smse_star", "algo.policy_frequency=1"]).loss.every == 1
+    assert compose(["loss.clip=null"]).loss.clip is None
+
+
+def test_td3_and_sac_d_are_their_parents_plus_knobs():
+    ddpg, td3 = compose(["algo=ddpg"]).algo, compose(["algo=td3"]).algo
+    assert (td3.num_critics, td3.policy_noise, td3.noise_clip) == (2, 0.2, 0.5)
+    assert td3._target_ == ddpg._target_ and td3.lr == ddpg.lr
+    sac_s, sac_d = compose(["algo=sac_s"]).algo, compose(["algo=sac_d"]).algo
+    assert (sac_s.num_critics, sac_d.num_critics, sac_d.target) == (1, 2, "min")
+
+
+@pytest.mark.parametrize("overrides, words", [
+    (["algo.target=median"], "algo.target must be one of min, mean"),
+    (["algo=sac_s", "algo.actor_q=max"], "algo.actor_q must be min or mean"),
+    (["algo.batch_size=0"], "algo.batch_size must be a whole number"),
+    (["algo.utd=0"], "algo.utd"),
+    (["eval_episodes=0"], "eval_episodes must be"),
+    (["wandb.mode=cloud"], "wandb.mode must be"),
+    (["device=tpu"], "device must be auto, cpu or cuda"),
+    (["loss=smse_star", "loss.every=0"], "loss.every"),
+])
+def test_validation_names_the_fix(overrides, words):
+    with pytest.raises(ConfigError, match=words):
+        validate(compose(overrides))

@@ -1,0 +1,209 @@
+"""Tier 2: real short runs on Pendulum-v1 (in-process): every algo × loss, learning, files,
+reproducibility, population independence, divergence, checkpoint and resume."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from asymq import checkpoint
+from asymq.recorder import EVAL_COLUMNS, TRAIN_COLUMNS
+from asymq.train import ConfigError, train
+from asymq.trainer import Trainer
+
+from conftest import short_cfg, summary, without_timing
+
+ALGOS = ["ddpg", "td3", "sac_s", "sac_d"]
+LOSSES = ["mse", "smse", "smse_star", "l1", "l2"]
+
+
+@pytest.mark.parametrize("loss", LOSSES)
+@pytest.mark.parametrize("algo", ALGOS)
+def test_every_algo_and_loss_runs(algo, loss, tmp_run):
+    [final] = train([short_cfg(f"algo={algo}", f"loss={loss}")], [tmp_run])
+    assert final is not None and math.isfinite(final)
+    s = summary(tmp_run)
+    assert s["status"] == "finished" and s["step"] == 500 and s["final_eval_return"] == final
+    for name in (".hydra/config.yaml", "train.csv", "eval.csv", "model.pt"):
+        assert (tmp_run / name).exists(), name
+    assert not (tmp_run / checkpoint.FILE).exists()  # dropped once the run finished
+    df = pd.read_csv(tmp_run / "train.csv")
+    assert list(df.step) == [100, 200, 300, 400, 500]
+    assert set(TRAIN_COLUMNS) <= set(df.columns)
+    last = df.iloc[-1]
+    for col in ("critic_loss", "actor_loss", "q_mean", "ebr", "w_min", "w_max", "sps"):
+        assert math.isfinite(last[col]), col
+    assert df.episode_return.notna().sum() >= 2  # Pendulum episodes are 200 steps
+    T = df["T"].iloc[2:]
+    expected_T = {"mse": math.inf, "smse": 10.0, "l1": 10.0, "l2": 1.5}
+    if loss in expected_T:
+        assert (T == expected_T[loss]).all()
+    else:  # SMSE*: T moves from its initial 10 by factors of the multiplier
+        assert not (T == 10.0).all()
+        steps = np.log(T / 10.0) / np.log(1.01)
+        assert np.allclose(steps, np.round(steps), atol=1e-2)
+    ev = pd.read_csv(tmp_run / "eval.csv")
+    assert list(ev.columns) == list(EVAL_COLUMNS) and list(ev.step) == [250, 500]
+    model = torch.load(tmp_run / "model.pt", weights_only=True)
+    assert all(v.shape[0] == 1 for v in model.values() if v.dim())
+
+
+@pytest.mark.parametrize("algo, steps", [("ddpg", 9000), ("td3", 9000), ("sac_s", 6000)])
+def test_learns_pendulum(algo, steps, tmp_run):
+    """Each family learns Pendulum-v1 to above −400 (random policy: about −1200) with the paper's
+    networks, learning_starts 1000 and SMSE at T=10, evaluated on 5 episodes at the end."""
+    cfg = short_cfg(f"algo={algo}", "loss=smse", f"total_steps={steps}", "algo.learning_starts=1000",
+                    f"eval_every={steps}", "eval_episodes=5", "log_every=1000")
+    [final] = train([cfg], [tmp_run])
+    assert final > -400, f"{algo} reached only {final:.0f}"
+
+
+@pytest.mark.parametrize("algo, loss", [("td3", "smse"), ("sac_s", "smse_star")])
+def test_same_seed_same_csv(algo, loss, tmp_path):
+    runs = [tmp_path / "a", tmp_path / "b"]
+    for d in runs:
+        train([short_cfg(f"algo={algo}", f"loss={loss}")], [d])
+    for name in ("train.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(without_timing(runs[0] / name), without_timing(runs[1] / name))
+    other = tmp_path / "c"
+    train([short_cfg(f"algo={algo}", f"loss={loss}", "seed=2")], [other])
+    assert not without_timing(other / "train.csv").equals(without_timing(runs[0] / "train.csv"))
+
+
+def test_population_member_matches_lone_run(tmp_path):
+    """Members differing in seed and loss parameters train as one population; each matches its lone
+    run. The batched matmuls run the same kernel per member on CPU, so the match is exact."""
+    settings = [("seed=1", "loss.T=3"), ("seed=2", "loss.T=20"), ("seed=3", "loss.T=-5")]
+    cfgs = [short_cfg("algo=td3", "loss=smse_star", *s) for s in settings]
+    pop_dirs = [tmp_path / f"pop{i}" for i in range(3)]
+    results = train(cfgs, pop_dirs)
+    lone = tmp_path / "lone"
+    [lone_result] = train([short_cfg("algo=td3", "loss=smse_star", *settings[1])], [lone])
+    assert results[1] == lone_result
+    for name in ("train.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(without_timing(pop_dirs[1] / name), without_timing(lone / name), rtol=0, atol=0)
+    assert len({r for r in results}) == 3  # and the members did differ
+    assert summary(pop_dirs[0])["members"] == 3
+
+
+def test_population_rejects_runs_of_another_shape(tmp_path):
+    with pytest.raises(ConfigError, match="differ only in seed and loss parameters, not in algo"):
+        train([short_cfg("algo=ddpg"), short_cfg("algo=td3")], [tmp_path / "a", tmp_path / "b"])
+
+
+def test_divergent_member_fails_alone(tmp_path):
+    """T so small that -td/T overflows: that member's loss is NaN at its first update."""
+    cfgs = [short_cfg("seed=1", "loss.T=3"), short_cfg("seed=2", "loss.T=1e-45", "loss.clip=null")]
+    dirs = [tmp_path / "ok", tmp_path / "nan"]
+    results = train(cfgs, dirs)
+    assert results[0] is not None and results[1] is None
+    bad = summary(dirs[1])
+    assert bad["status"] == "failed" and "NaN or infinite at step 202" in bad["error"]
+    assert (dirs[1] / "train.csv").exists() and not (dirs[1] / "model.pt").exists()
+    assert summary(dirs[0])["status"] == "finished" and (dirs[0] / "model.pt").exists()
+    lone = tmp_path / "lone"
+    train([short_cfg("seed=1", "loss.T=3")], [lone])
+    pd.testing.assert_frame_equal(without_timing(dirs[0] / "eval.csv"), without_timing(lone / "eval.csv"))
+
+
+class Crash(Exception):
+    pass
+
+
+def test_checkpoint_holds_everything_and_resume_continues(tmp_run, monkeypatch):
+    """A run that dies right after its checkpoint at step 300 resumes there: same agent, optimizer,
+    SMSE* T, buffer and random streams, no repeated warm-up, every CSV step once."""
+    cfg = short_cfg("algo=sac_s", "loss=smse_star", "checkpoint_every=300", "total_steps=600")
+    saved = {}
+    original_save = Trainer.save_checkpoint
+
+    def save_then_crash(self):
+        original_save(self)
+        saved.update(agent=checkpoint.member_slice(self.agent.checkpoint_state(), 0), credit=self.credit)
+        raise Crash
+
+    monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
+    with pytest.raises(Crash):
+        train([cfg], [tmp_run])
+    assert summary(tmp_run)["status"] == "failed"
+    monkeypatch.setattr(Trainer, "save_checkpoint", original_save)
+
+    loaded = {}
+    original_load = Trainer.load_checkpoints
+
+    def load_and_look(self, states):
+        original_load(self, states)
+        loaded.update(step=self.step, agent=checkpoint.member_slice(self.agent.checkpoint_state(), 0),
+                      credit=self.credit)
+
+    monkeypatch.setattr(Trainer, "load_checkpoints", load_and_look)
+    [final] = train([cfg], [tmp_run])
+    assert final is not None and loaded["step"] == 300 and loaded["credit"] == saved["credit"]
+    a, b = list(_tensors(saved["agent"])), list(_tensors(loaded["agent"]))
+    assert len(a) == len(b) > 20 and all(torch.equal(x, y) for x, y in zip(a, b))
+    s = summary(tmp_run)
+    assert s["status"] == "finished" and s["resumed_from_step"] == 300
+    df = pd.read_csv(tmp_run / "train.csv")
+    assert list(df.step) == [100, 200, 300, 400, 500, 600]
+    assert df.critic_loss.iloc[3:].notna().all()  # updates resume at once, no second warm-up
+    assert list(pd.read_csv(tmp_run / "eval.csv").step) == [250, 500, 600]
+
+
+def _tensors(tree):
+    if isinstance(tree, torch.Tensor):
+        yield tree
+    elif isinstance(tree, dict):
+        for k in sorted(tree, key=str):
+            yield from _tensors(tree[k])
+    elif isinstance(tree, (list, tuple)):
+        for v in tree:
+            yield from _tensors(v)
+
+
+def test_buffer_survives_the_checkpoint(tmp_run, monkeypatch):
+    cfg = short_cfg("checkpoint_every=300", "total_steps=600")
+    seen = {}
+    original_save = Trainer.save_checkpoint
+
+    def save_then_crash(self):
+        original_save(self)
+        seen["rows"] = [t.clone() for t in (self.buffer.obs, self.buffer.action, self.buffer.reward)]
+        seen["count"] = self.buffer.count.copy()
+        raise Crash
+
+    monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
+    with pytest.raises(Crash):
+        train([cfg], [tmp_run])
+    state = checkpoint.load(tmp_run / checkpoint.FILE)
+    n = state["buffer"]["obs"].shape[0]
+    assert n == 300 + 1 + 1  # 300 transitions, the first observation, the final one of episode 1
+    assert int(state["buffer"]["counters"][3]) == seen["count"][0] == 300
+    for saved, live in zip((state["buffer"][k] for k in ("obs", "action", "reward")), seen["rows"]):
+        assert torch.equal(saved, live[0, :n])
+
+
+def test_finished_run_is_not_overwritten(tmp_run):
+    train([short_cfg()], [tmp_run])
+    before = {p.name: p.read_bytes() for p in tmp_run.rglob("*") if p.is_file()}
+    with pytest.raises(ConfigError, match="already holds a finished run"):
+        train([short_cfg("loss.T=3")], [tmp_run])
+    after = {p.name: p.read_bytes() for p in tmp_run.rglob("*") if p.is_file()}
+    assert before == after
+
+
+def test_resume_with_other_settings_is_refused(tmp_run, monkeypatch):
+    monkeypatch.setattr(Trainer, "save_checkpoint", _save_and_crash(Trainer.save_checkpoint))
+    with pytest.raises(Crash):
+        train([short_cfg("checkpoint_every=300")], [tmp_run])
+    with pytest.raises(ConfigError, match=r"other settings \(loss.T\)"):
+        train([short_cfg("checkpoint_every=300", "loss.T=3")], [tmp_run])
+
+
+def _save_and_crash(original):
+    def wrapped(self):
+        original(self)
+        raise Crash
+    return wrapped
