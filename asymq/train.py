@@ -4,9 +4,11 @@ before any environment or network exists.
 """
 from __future__ import annotations
 
+import fcntl
 import logging
 import math
 from pathlib import Path
+from typing import TextIO
 
 import torch
 from hydra.utils import get_class
@@ -89,23 +91,36 @@ def config_diff(a: dict, b: dict, prefix: str = "") -> list[str]:
 
 
 def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
-    """True when ``run_dir`` holds a checkpoint to resume; refuses finished runs and resumes
-    with another config, so nothing already written is overwritten."""
+    """True when ``run_dir`` holds a checkpoint to resume. Refuses a finished run and a directory
+    whose run has other settings, so nothing already written is overwritten; a directory with the
+    same settings and no checkpoint (killed before its first one) starts over."""
     summary = read_summary(run_dir)
     if summary and summary.get("status") == "finished":
         raise ConfigError(f"{run_dir} already holds a finished run; choose another hydra.run.dir "
                           f"(or delete that directory to redo it).")
     saved = run_dir / ".hydra" / "config.yaml"
-    if not (run_dir / checkpoint.FILE).exists() or not saved.exists():
-        return False
-    old, new = (OmegaConf.to_container(c, resolve=True) for c in (OmegaConf.load(saved), cfg))
-    for key in RESUME_IGNORED:
-        old.pop(key, None), new.pop(key, None)
-    diff = config_diff(old, new)
-    if diff:
-        raise ConfigError(f"{run_dir} holds a checkpoint of a run with other settings ({', '.join(diff)}); "
-                          f"resume it with the same overrides or choose another hydra.run.dir.")
-    return True
+    if saved.exists():
+        old, new = (OmegaConf.to_container(c, resolve=True) for c in (OmegaConf.load(saved), cfg))
+        for key in RESUME_IGNORED:
+            old.pop(key, None), new.pop(key, None)
+        diff = config_diff(old, new)
+        if diff:
+            raise ConfigError(f"{run_dir} holds a run with other settings ({', '.join(diff)}); resume it "
+                              f"with the same overrides or choose another hydra.run.dir.")
+    return saved.exists() and (run_dir / checkpoint.FILE).exists()
+
+
+def lock_run_dir(run_dir: Path) -> TextIO:
+    """Hold an exclusive lock on ``run_dir`` while training (released when the process dies)."""
+    run_dir.mkdir(parents=True, exist_ok=True)
+    handle = open(run_dir / ".lock", "w")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        raise ConfigError(f"another process is training in {run_dir}; wait for it or choose another "
+                          f"hydra.run.dir.") from None
+    return handle
 
 
 # --- building --------------------------------------------------------------------------------
@@ -147,6 +162,7 @@ def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str
         validate(cfg)
     check_population(cfgs)
     run_dirs = [Path(d) for d in run_dirs]
+    locks = [lock_run_dir(d) for d in run_dirs]  # noqa: F841 (held until this function returns)
     resume = [check_run_dir(cfg, d) for cfg, d in zip(cfgs, run_dirs)]
     if any(resume) and not all(resume):
         raise ConfigError("some members of this population have checkpoints and some do not; train them separately.")

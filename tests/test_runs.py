@@ -207,3 +207,27 @@ def _save_and_crash(original):
         original(self)
         raise Crash
     return wrapped
+
+
+def test_a_run_dir_in_use_is_refused(tmp_run):
+    from asymq.train import lock_run_dir
+    held = lock_run_dir(tmp_run)
+    with pytest.raises(ConfigError, match="another process is training in"):
+        train([short_cfg()], [tmp_run])
+    held.close()
+    train([short_cfg()], [tmp_run])
+    assert summary(tmp_run)["status"] == "finished"
+
+
+def test_restart_without_checkpoint_keeps_other_settings_records(tmp_run, monkeypatch):
+    """Killed before its first checkpoint: the same command starts over, another one is refused."""
+    def crash(self):
+        raise Crash
+    monkeypatch.setattr(Trainer, "_finish", crash)
+    with pytest.raises(Crash):
+        train([short_cfg()], [tmp_run])
+    monkeypatch.undo()
+    with pytest.raises(ConfigError, match=r"other settings \(seed\)"):
+        train([short_cfg("seed=5")], [tmp_run])
+    train([short_cfg()], [tmp_run])
+    assert list(pd.read_csv(tmp_run / "train.csv").step) == [100, 200, 300, 400, 500]
