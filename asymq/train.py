@@ -184,8 +184,7 @@ def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str
                                             seeds=seeds, device=device)
     capacity = min(int(cfg.algo.buffer_size), 2 * int(cfg.total_steps) + 16)
     buffer = ReplayBuffer(len(seeds), capacity, spec.obs_shape, spec.act_shape, device)
-    extra = tuple(getattr(agent, "extra_metrics", ()))
-    recorders = [Recorder(d, member_info(c, device, len(cfgs)), extra, step, OmegaConf.to_container(c.wandb),
+    recorders = [Recorder(d, member_info(c, device, len(cfgs)), agent.extra_metrics, step, OmegaConf.to_container(c.wandb),
                           wandb_group(c), OmegaConf.to_container(c, resolve=True)) for c, d in zip(cfgs, run_dirs)]
     trainer = Trainer(cfg, agent, buffer, recorders, run_dirs, seeds)
     if states:

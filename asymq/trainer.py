@@ -31,6 +31,28 @@ CHECKPOINT_VERSION = 1
 CURRENT_VALUE = ("T", "alpha")  # logged as their value at the end of the interval; the rest as means
 
 
+class Interval:
+    """What one train.csv row summarises: episodes that ended and update metrics, summed on the
+    device (no host sync per update)."""
+
+    def __init__(self, members: int, step: int) -> None:
+        self.step, self.started = step, time.time()
+        self.episodes: list[list[tuple[float, int]]] = [[] for _ in range(members)]
+        self.sums: dict[str, torch.Tensor] = {}
+        self.counts: dict[str, int] = {}
+
+    def add_metrics(self, metrics: dict[str, torch.Tensor]) -> None:
+        for k, v in metrics.items():
+            if k in CURRENT_VALUE or k not in self.sums:
+                self.sums[k], self.counts[k] = v.clone(), 1
+            else:
+                self.sums[k] += v
+                self.counts[k] += 1
+
+    def means(self) -> dict[str, np.ndarray]:
+        return {k: (v / self.counts[k]).cpu().numpy() for k, v in self.sums.items()}
+
+
 class Trainer:
     def __init__(self, cfg: DictConfig, agent: Agent, buffer: ReplayBuffer, recorders: list[Recorder],
                  run_dirs: list[Path], seeds: list[int]) -> None:
@@ -73,54 +95,34 @@ class Trainer:
 
     # --- the loop ----------------------------------------------------------------------------
     def run(self) -> list[float | None]:
-        agent, buffer, cfg = self.agent, self.buffer, self.cfg
-        sample = lambda: buffer.sample(self.batch_size, self.replay_gens)  # noqa: E731
+        """Train to total_steps; returns each member's final evaluation return (None if failed)."""
+        cfg = self.cfg
         log_every, eval_every, ckpt_every = int(cfg.log_every), int(cfg.eval_every), int(cfg.checkpoint_every)
-        episodes: list[list[tuple[float, int]]] = [[] for _ in range(self.E)]
-        sums: dict[str, torch.Tensor] = {}
-        counts: dict[str, int] = {}
-        last_eval = math.nan
-        interval_start, interval_step = time.time(), self.step
-        started, first_step = interval_start, self.step
-        bar = tqdm(total=self.total_steps, initial=self.step, unit="step",
-                   disable=not sys.stderr.isatty(), mininterval=1.0)
+        sample = lambda: self.buffer.sample(self.batch_size, self.replay_gens)  # noqa: E731
+        interval = Interval(self.E, self.step)
+        started, first_step = time.time(), self.step
+        bar = tqdm(total=self.total_steps, initial=self.step, unit="step", disable=not sys.stderr.isatty(),
+                   mininterval=1.0)
         try:
             while self.step < self.total_steps and self.alive.any():
                 t = self.step
-                obs = torch.as_tensor(self.obs, dtype=torch.float32, device=agent.device)[:, None]
-                action = agent.random_action(1) if t < self.learning_starts else agent.act(obs, explore=True)
-                action = np.nan_to_num(action[:, 0].cpu().numpy())
-                next_obs, reward, terminated, truncated, info = self.envs.step(action)
-                done = terminated | truncated
-                buffer.add(action, reward, terminated, envs.final_obs(next_obs, done, info), done, next_obs)
-                self.obs = next_obs
-                for e, ret, length in envs.episode_stats(info):
-                    episodes[e].append((ret, length))
+                self._collect(t, interval)
                 if t > self.learning_starts:
-                    self.credit += self.utd
-                    n = math.floor(self.credit)
-                    self.credit -= n
-                    for k, v in agent.update(sample, t, n).items():
-                        last = k in CURRENT_VALUE or k not in sums
-                        sums[k] = v.clone() if last else sums[k] + v
-                        counts[k] = 1 if k in CURRENT_VALUE else counts.get(k, 0) + 1
+                    interval.add_metrics(self.agent.update(sample, t, self._updates_due()))
                 self.step = t + 1
                 bar.update(1)
-                if self.step % log_every == 0 or self.step == self.total_steps:
-                    sps = (self.step - interval_step) / max(time.time() - interval_start, 1e-9)
-                    self._log_train(episodes, sums, counts, sps)
-                    episodes, sums, counts = [[] for _ in range(self.E)], {}, {}
-                    interval_start, interval_step = time.time(), self.step
-                    self._check_finite()
-                if self.step % eval_every == 0 or self.step == self.total_steps:
-                    self._check_finite()
-                    last_eval = self._evaluate()
-                    bar.set_postfix(eval_return=f"{last_eval:.1f}")
+                last = self.step == self.total_steps
+                if self.step % log_every == 0 or last:
+                    self._log_train(interval)
+                    interval = Interval(self.E, self.step)
+                if self.step % eval_every == 0 or last:
+                    ret = self._evaluate()
+                    bar.set_postfix(eval_return=f"{ret:.1f}")
                     if bar.disable:  # no terminal (SLURM logs, CI): one line per evaluation instead
                         rate = (self.step - first_step) / max(time.time() - started, 1e-9)
                         log.info("step %d/%d  %.0f steps/s  ETA %.0f min  eval return %.1f", self.step,
-                                 self.total_steps, rate, (self.total_steps - self.step) / rate / 60, last_eval)
-                if self.step % ckpt_every == 0 and self.step < self.total_steps:
+                                 self.total_steps, rate, (self.total_steps - self.step) / rate / 60, ret)
+                if self.step % ckpt_every == 0 and not last:
                     self.save_checkpoint()
         except BaseException as err:
             for e in np.flatnonzero(self.alive):
@@ -132,10 +134,31 @@ class Trainer:
             self.evaluator.close()
         return self._finish()
 
-    def _log_train(self, episodes: list, sums: dict, counts: dict, sps: float) -> None:
-        means = {k: (v / counts[k]).cpu().numpy() for k, v in sums.items()}
+    def _collect(self, t: int, interval: Interval) -> None:
+        """One env step for every member: act, step, store."""
+        obs = torch.as_tensor(self.obs, dtype=torch.float32, device=self.agent.device)[:, None]
+        action = self.agent.random_action(1) if t < self.learning_starts else self.agent.act(obs, explore=True)
+        action = np.nan_to_num(action[:, 0].cpu().numpy())  # a diverged member's NaNs must not reach the env
+        next_obs, reward, terminated, truncated, info = self.envs.step(action)
+        done = terminated | truncated
+        self.buffer.add(action, reward, terminated, envs.final_obs(next_obs, done, info), done, next_obs)
+        self.obs = next_obs
+        for e, ret, length in envs.episode_stats(info):
+            interval.episodes[e].append((ret, length))
+
+    def _updates_due(self) -> int:
+        """Critic updates this env step: algo.utd, fractional ratios accumulated exactly."""
+        self.credit += self.utd
+        n = math.floor(self.credit)
+        self.credit -= n
+        return n
+
+    def _log_train(self, interval: Interval) -> None:
+        self._check_finite()
+        means = interval.means()
+        sps = (self.step - interval.step) / max(time.time() - interval.started, 1e-9)
         for e in np.flatnonzero(self.alive):
-            eps = np.array(episodes[e], dtype=float).reshape(-1, 2)
+            eps = np.array(interval.episodes[e], dtype=float).reshape(-1, 2)
             row = {"step": self.step, "episodes": len(eps),
                    "episode_return": float(eps[:, 0].mean()) if len(eps) else math.nan,
                    "episode_length": float(eps[:, 1].mean()) if len(eps) else math.nan,
@@ -146,6 +169,7 @@ class Trainer:
             self.recorders[e].log_train(row)
 
     def _evaluate(self) -> float:
+        self._check_finite()
         members = list(np.flatnonzero(self.alive))
         returns, lengths = self.evaluator(self.agent, members)
         for e in members:

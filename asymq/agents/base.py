@@ -7,6 +7,7 @@ equals E separate Adams (Adam is elementwise).
 """
 from __future__ import annotations
 
+import copy
 from typing import Callable
 
 import torch
@@ -37,7 +38,7 @@ def polyak(online: nn.Module, target: nn.Module, tau: float) -> None:
 
 
 def frozen_copy(module: nn.Module) -> nn.Module:
-    import copy
+    """A target network: a copy that takes no gradients."""
     target = copy.deepcopy(module)
     target.requires_grad_(False)
     return target
@@ -52,6 +53,7 @@ class Agent(nn.Module):
 
     polyak_every_critic_step = False  # SAC: after every critic update; DDPG/TD3: with the actor
     actor_steps_per_update = 1        # SAC: policy_frequency actor steps each time (CleanRL)
+    extra_metrics: tuple[str, ...] = ()  # train.csv columns beyond the common ones
 
     def __init__(self, *, spec: EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device,
                  name: str, num_critics: int, target: str, policy_frequency: int, learning_starts: int,
