@@ -101,16 +101,20 @@ class ReplayBuffer:
 
     # --- checkpoints: one member at a time, only the rows written so far ---------------------
     def member_state(self, e: int) -> dict:
-        n = int(self.filled[e])
-        return {"obs": self.obs[e, :n].cpu(), "action": self.action[e, :n].cpu(), "reward": self.reward[e, :n].cpu(),
-                "terminated": self.terminated[e, :n].cpu(), "valid_rows": self.valid_rows[e].cpu(),
-                "is_valid": torch.from_numpy(self.is_valid[e].copy()),
-                "counters": torch.tensor([self.cur[e], self.filled[e], self.head[e], self.count[e]])}
+        n, k = int(self.filled[e]), int(self.count[e])
+        rows = lambda t: t[e, :n].to("cpu", copy=True)  # noqa: E731  (a copy: a view would save all rows)
+        fifo = (self.head[e] + torch.arange(k)) % self.capacity
+        return {"obs": rows(self.obs), "action": rows(self.action), "reward": rows(self.reward),
+                "terminated": rows(self.terminated), "valid_rows": self.valid_rows[e].cpu()[fifo],
+                "is_valid": torch.from_numpy(self.is_valid[e, :n].copy()),
+                "counters": torch.tensor([self.cur[e], n])}
 
     def load_member_state(self, e: int, state: dict) -> None:
-        n = state["obs"].shape[0]
+        n, k = state["obs"].shape[0], state["valid_rows"].shape[0]
         for name in ("obs", "action", "reward", "terminated"):
             getattr(self, name)[e, :n] = state[name].to(self.device)
-        self.valid_rows[e] = state["valid_rows"].to(self.device)
-        self.is_valid[e] = state["is_valid"].numpy()
-        self.cur[e], self.filled[e], self.head[e], self.count[e] = state["counters"].tolist()
+        self.valid_rows[e, :k] = state["valid_rows"].to(self.device)
+        self.is_valid[e] = False
+        self.is_valid[e, :n] = state["is_valid"].numpy()
+        self.cur[e], self.filled[e] = state["counters"].tolist()
+        self.head[e], self.count[e] = 0, k

@@ -132,3 +132,13 @@ def test_observations_are_stored_once_humanoid_fits_2gb():
 def test_too_small_capacity_is_refused():
     with pytest.raises(ValueError, match="at least 3"):
         ReplayBuffer(1, 2, (1,), (1,), CPU)
+
+
+def test_member_state_holds_only_the_written_rows_of_that_member(tmp_path):
+    buffer = ReplayBuffer(3, 200_000, (2,), (1,), CPU)
+    fill(buffer, [(5, "term"), (5, "trunc")], members=3)
+    path = tmp_path / "member.pt"
+    torch.save(buffer.member_state(1), path)
+    obs_bytes = 200_000 * 2 * 4
+    assert path.stat().st_size < obs_bytes / 100  # a few kB: 13 rows, not 200,000
+    assert torch.load(path, weights_only=True)["obs"].shape == (int(buffer.filled[1]), 2)

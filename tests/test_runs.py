@@ -180,7 +180,7 @@ def test_buffer_survives_the_checkpoint(tmp_run, monkeypatch):
     state = checkpoint.load(tmp_run / checkpoint.FILE)
     n = state["buffer"]["obs"].shape[0]
     assert n == 300 + 1 + 1  # 300 transitions, the first observation, the final one of episode 1
-    assert int(state["buffer"]["counters"][3]) == seen["count"][0] == 300
+    assert state["buffer"]["valid_rows"].shape[0] == seen["count"][0] == 300
     for saved, live in zip((state["buffer"][k] for k in ("obs", "action", "reward")), seen["rows"]):
         assert torch.equal(saved, live[0, :n])
 
