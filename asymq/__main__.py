@@ -16,12 +16,18 @@ def main(cfg: DictConfig) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from asymq.train import ConfigError, train
+    from asymq.train import ConfigError, FinishedRun, train
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     try:
         [result] = train([cfg], [run_dir], [list(hc.overrides.task)], hc)
+    except FinishedRun as done:
+        if hc.mode == RunMode.RUN:
+            print(f"error: {done}", file=sys.stderr)
+            sys.exit(2)
+        log.info("skipping %s: it already holds a finished run", run_dir)  # a relaunched sweep
+        return done.final_return
     except ConfigError as err:
         if hc.mode == RunMode.MULTIRUN:
             raise

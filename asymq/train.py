@@ -28,6 +28,15 @@ class ConfigError(ValueError):
     """Bad input, reported as one sentence that names the fix."""
 
 
+class FinishedRun(ConfigError):
+    """The run directory already holds a finished run (a sweep skips it; a single run refuses)."""
+
+    def __init__(self, run_dir: Path, final_return: float | None) -> None:
+        super().__init__(f"{run_dir} already holds a finished run; choose another hydra.run.dir "
+                         f"(or delete that directory to redo it).")
+        self.final_return = final_return
+
+
 # --- validation ------------------------------------------------------------------------------
 def loss_params(loss_cfg: DictConfig) -> dict[str, float | None]:
     return {k: v for k, v in loss_cfg.items() if k not in ("_target_", "name")}
@@ -96,8 +105,7 @@ def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
     same settings and no checkpoint (killed before its first one) starts over."""
     summary = read_summary(run_dir)
     if summary and summary.get("status") == "finished":
-        raise ConfigError(f"{run_dir} already holds a finished run; choose another hydra.run.dir "
-                          f"(or delete that directory to redo it).")
+        raise FinishedRun(run_dir, summary.get("final_eval_return"))
     saved = run_dir / ".hydra" / "config.yaml"
     if saved.exists():
         old, new = (OmegaConf.to_container(c, resolve=True) for c in (OmegaConf.load(saved), cfg))

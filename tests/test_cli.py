@@ -102,6 +102,8 @@ def test_resume_after_sigkill_finishes_with_every_step_once(tmp_path):
     assert list(pd.read_csv(run / "train.csv").step) == list(range(100, 3001, 100))
     assert list(pd.read_csv(run / "eval.csv").step) == [1000, 2000, 3000]
     assert (run / "model.pt").exists() and not (run / "checkpoint.pt").exists()
+    again = cli(*args, cwd=tmp_path)  # a finished run is not redone or overwritten
+    assert again.returncode == 2 and "already holds a finished run" in again.stderr
 
 
 def test_wandb_offline_writes_a_run_without_network(tmp_path):
@@ -127,6 +129,10 @@ def test_multirun_basic_launcher(tmp_path):
         "loss.T=3,seed=1", "loss.T=3,seed=2", "loss.T=5,seed=1", "loss.T=5,seed=2"]
     [run] = [p for p in sweep.iterdir() if "loss.T=5" in p.name and "seed=2" in p.name]
     assert "- seed=2" in (run / ".hydra" / "overrides.yaml").read_text()
+    before = {p: p.read_bytes() for p in sweep.rglob("*.csv")}
+    again = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, "loss.T=3,5", "seed=1,2", cwd=tmp_path)
+    assert again.returncode == 0 and again.stdout.count("already holds a finished run") == 4
+    assert {p: p.read_bytes() for p in sweep.rglob("*.csv")} == before  # relaunch: skipped, not redone
 
 
 @pytest.mark.parametrize("launcher", ["hydra/launcher=submitit_local", "launcher=submitit_local"])
