@@ -28,32 +28,47 @@ class EnsembleLinear(nn.Module):
                 self.weight[e].uniform_(-bound, bound, generator=g)
                 self.bias[e].uniform_(-bound, bound, generator=g)
 
-    def forward(self, x: Tensor) -> Tensor:
-        E, K, n_in, n_out = self.weight.shape
+    def forward(self, x: Tensor, subset: Tensor | None = None) -> Tensor:
+        """``subset`` [E, M] (optional) picks M of the K copies per member."""
+        weight, bias = self.weight, self.bias
+        if subset is not None:
+            members = torch.arange(len(subset), device=subset.device)[:, None]
+            weight, bias = weight[members, subset], bias[members, subset]
+        E, K, n_in, n_out = weight.shape
         if n_out == 1:
             # A batched matrix-vector product sums in an order that depends on the batch count
             # (E·K = 1 takes another kernel); a plain sum does not, so members stay independent.
-            return (x * self.weight.transpose(-1, -2)).sum(-1, keepdim=True) + self.bias
+            return (x * weight.transpose(-1, -2)).sum(-1, keepdim=True) + bias
         B = x.shape[-2]
-        y = torch.baddbmm(self.bias.view(E * K, 1, n_out), x.reshape(E * K, B, n_in), self.weight.view(E * K, n_in, n_out))
+        y = torch.baddbmm(bias.reshape(E * K, 1, n_out), x.reshape(E * K, B, n_in), weight.reshape(E * K, n_in, n_out))
         return y.view(E, K, B, n_out)
 
 
-class MLP(nn.Sequential):
+class MLP(nn.Module):
     """EnsembleLinear layers of ``sizes`` with ReLU between them (and after the last if asked)."""
 
     def __init__(self, members: int, copies: int, sizes: list[int], gens: list[torch.Generator],
                  relu_last: bool = False) -> None:
-        layers: list[nn.Module] = []
-        for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
-            layers.append(EnsembleLinear(members, copies, n_in, n_out, gens))
-            if relu_last or i < len(sizes) - 2:
-                layers.append(nn.ReLU())
-        super().__init__(*layers)
+        super().__init__()
+        self.layers = nn.ModuleList(EnsembleLinear(members, copies, n_in, n_out, gens)
+                                    for n_in, n_out in zip(sizes[:-1], sizes[1:]))
+        self.relu_last = relu_last
+
+    def forward(self, x: Tensor, subset: Tensor | None = None) -> Tensor:
+        for i, layer in enumerate(self.layers):
+            x = layer(x, subset)
+            if self.relu_last or i < len(self.layers) - 1:
+                x = torch.relu(x)
+        return x
+
+    def flops(self, batch_size: int) -> int:
+        """Multiply-add FLOPs of one forward pass of one copy on ``batch_size`` inputs."""
+        return sum(2 * batch_size * layer.weight.shape[2] * layer.weight.shape[3] for layer in self.layers)
 
 
 class QEnsemble(nn.Module):
-    """K critics Q(s, a) per member: obs [E, B, o], act [E, B, a] → [E, K, B]."""
+    """K critics Q(s, a) per member, one batched ensemble: obs [E, B, o], act [E, B, a] → [E, K, B]
+    (or [E, M, B] for a ``subset`` [E, M] of the critics)."""
 
     def __init__(self, members: int, critics: int, obs_dim: int, act_dim: int, hidden: list[int],
                  gens: list[torch.Generator]) -> None:
@@ -61,10 +76,10 @@ class QEnsemble(nn.Module):
         self.critics = critics
         self.net = MLP(members, critics, [obs_dim + act_dim, *hidden, 1], gens)
 
-    def forward(self, obs: Tensor, act: Tensor) -> Tensor:
+    def forward(self, obs: Tensor, act: Tensor, subset: Tensor | None = None) -> Tensor:
         x = torch.cat([obs, act], -1).unsqueeze(1)
-        x = x.expand(x.shape[0], self.critics, *x.shape[2:])
-        return self.net(x).squeeze(-1)
+        x = x.expand(x.shape[0], self.critics if subset is None else subset.shape[1], *x.shape[2:])
+        return self.net(x, subset).squeeze(-1)
 
 
 class DeterministicActor(nn.Module):

@@ -96,6 +96,8 @@ class Recorder:
             "final_eval_return": returns[-1] if returns else None, "best_eval_return": max(returns, default=None),
             "wall_time_s": previous.get("wall_time_s", 0.0) if resume_step else 0.0,
             "resumed_from_step": resume_step or None, "error": None, "versions": versions()}
+        if resume_step and "flops_per_env_step" in previous:
+            self.summary["flops_per_env_step"] = previous["flops_per_env_step"]
         self._t0 = time.time()
         self._wall0 = self.summary["wall_time_s"]
         self.wandb = self._start_wandb(wandb_cfg, wandb_group, config)

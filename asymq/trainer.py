@@ -62,6 +62,7 @@ class Trainer:
         self.batch_size, self.utd = int(cfg.algo.batch_size), Fraction(str(cfg.algo.utd))
         self.replay_gens = seeding.generators(seeds, "replay", agent.device)
         self.alive = np.ones(self.E, bool)
+        self.flops_recorded = "flops_per_env_step" in recorders[0].summary  # kept across resumes
         self.step, self.credit = 0, Fraction(0)
         self.evaluator = Evaluator(cfg.env, seeds, int(cfg.eval_episodes))
         self.envs, obs = envs.make_vector(cfg.env, [seeding.derive(s, "env") for s in seeds])
@@ -100,7 +101,7 @@ class Trainer:
         log_every, eval_every, ckpt_every = int(cfg.log_every), int(cfg.eval_every), int(cfg.checkpoint_every)
         sample = lambda: self.buffer.sample(self.batch_size, self.replay_gens)  # noqa: E731
         interval = Interval(self.E, self.step)
-        started, first_step = time.time(), self.step
+        since = (time.time(), self.step)  # for the steps/s of the no-terminal log lines
         bar = tqdm(total=self.total_steps, initial=self.step, unit="step", disable=not sys.stderr.isatty(),
                    mininterval=1.0)
         try:
@@ -108,7 +109,12 @@ class Trainer:
                 t = self.step
                 self._collect(t, interval)
                 if t > self.learning_starts:
-                    interval.add_metrics(self.agent.update(sample, t, self._updates_due()))
+                    n = self._updates_due()
+                    count = not self.flops_recorded and n > 0 and t % self.agent.policy_frequency == 0
+                    flops: dict[str, int] | None = {} if count else None  # once, on a step with both parts
+                    interval.add_metrics(self.agent.update(sample, t, n, flops))
+                    if flops is not None:
+                        self._record_flops(flops, n)
                 self.step = t + 1
                 bar.update(1)
                 last = self.step == self.total_steps
@@ -119,9 +125,10 @@ class Trainer:
                     ret = self._evaluate()
                     bar.set_postfix(eval_return=f"{ret:.1f}")
                     if bar.disable:  # no terminal (SLURM logs, CI): one line per evaluation instead
-                        rate = (self.step - first_step) / max(time.time() - started, 1e-9)
+                        rate = (self.step - since[1]) / max(time.time() - since[0], 1e-9)
                         log.info("step %d/%d  %.0f steps/s  ETA %.0f min  eval return %.1f", self.step,
                                  self.total_steps, rate, (self.total_steps - self.step) / rate / 60, ret)
+                        since = (time.time(), self.step)
                 if self.step % ckpt_every == 0 and not last:
                     self.save_checkpoint()
         except BaseException as err:
@@ -152,6 +159,21 @@ class Trainer:
         n = math.floor(self.credit)
         self.credit -= n
         return n
+
+    def _record_flops(self, counted: dict[str, int], n_updates: int) -> None:
+        """FLOPs of one env step's training per member, counted and as the paper's Table 5 estimates
+        them: G·(2·Fwd·M + N·(Fwd + 2·Bwd)) with Bwd ≈ 3·Fwd, Fwd one critic's forward pass."""
+        agent = self.agent
+        fwd = agent.critic.net.flops(self.batch_size)
+        G, M, N = float(self.utd), agent.target_critics(), agent.num_critics
+        critic = counted["critic"] / self.E / n_updates * G
+        policy = counted["policy"] / self.E / agent.policy_frequency
+        info = {"counted_critic": critic, "counted_policy": policy, "counted_total": critic + policy,
+                "counted_by": "torch.utils.flop_counter (matmuls), averaged per env step",
+                "paper_estimate": G * (2 * fwd * M + N * (fwd + 2 * 3 * fwd)), "fwd": fwd, "G": G, "M": M, "N": N}
+        for rec in self.recorders:
+            rec.summary["flops_per_env_step"] = info
+        self.flops_recorded = True
 
     def _log_train(self, interval: Interval) -> None:
         self._check_finite()

@@ -45,8 +45,8 @@ def hopper_buffer(spec: envs.EnvSpec, device: torch.device, n: int = 20_000) -> 
     return buffer
 
 
-def make_agent(loss: str, spec: envs.EnvSpec, device: torch.device):
-    cfg = compose(["algo=ddpg", f"loss={loss}", "env=hopper"])
+def make_agent(loss: str, spec: envs.EnvSpec, device: torch.device, algo: str = "ddpg"):
+    cfg = compose([f"algo={algo}", f"loss={loss}", "env=hopper"])
     algo = OmegaConf.to_container(cfg.algo, resolve=True)
     return get_class(algo.pop("_target_"))(**algo, spec=spec, loss=build_loss([cfg.loss]), seeds=[1], device=device)
 

@@ -7,7 +7,7 @@ from omegaconf import OmegaConf
 from asymq.config import CONF_DIR, compose
 from asymq.train import ConfigError, validate
 
-ALGOS = ["ddpg", "td3", "sac_s", "sac_d"]
+ALGOS = ["ddpg", "td3", "sac_s", "sac_d", "avg", "redq"]
 LOSSES = ["mse", "smse", "smse_star", "l1", "l2"]
 ENVS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid", "swimmer", "pendulum"]
 TABLE2 = {  # paper Table 2: (DDPG+SMSE, SAC-S+SMSE)
@@ -66,6 +66,16 @@ def test_the_cli_keys_users_type_exist():
     assert cfg.loss.every == cfg.algo.policy_frequency == 2
     assert compose(["loss=smse_star", "algo.policy_frequency=1"]).loss.every == 1
     assert compose(["loss.clip=null"]).loss.clip is None
+
+
+def test_ensemble_defaults():
+    redq, avg = compose(["algo=redq", "env=hopper"]).algo, compose(["algo=avg", "env=ant"]).algo
+    assert (redq.num_critics, redq.num_min, redq.utd, redq.target, redq.actor_q) == (10, 2, 20, "min_subset", "mean")
+    assert (avg.target, avg.num_critics, avg.utd) == ("mean", 10, 20)
+    assert redq.learning_starts == avg.learning_starts == 5000 and redq.policy_frequency == 1
+    assert (redq.target_entropy, avg.target_entropy) == (-1, -4)  # REDQ/MBPO table
+    assert compose(["algo=redq", "env=pendulum"]).algo.target_entropy == "auto"
+    assert compose(["algo=sac_s", "env=hopper"]).algo.target_entropy == "auto"
 
 
 def test_td3_and_sac_d_are_their_parents_plus_knobs():

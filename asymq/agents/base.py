@@ -8,10 +8,12 @@ equals E separate Adams (Adam is elementwise).
 from __future__ import annotations
 
 import copy
+from contextlib import nullcontext
 from typing import Callable
 
 import torch
 from torch import Tensor, nn
+from torch.utils.flop_counter import FlopCounterMode
 
 from asymq import seeding
 from asymq.buffer import Batch
@@ -121,20 +123,31 @@ class Agent(nn.Module):
         """Policy loss per member [E] and extra metrics."""
         raise NotImplementedError
 
-    def update(self, sample: Callable[[], Batch], step: int, n_updates: int) -> dict[str, Tensor]:
-        """``n_updates`` critic updates on fresh batches, then the policy if ``step`` is due."""
+    def target_critics(self) -> int:
+        """How many target critics one TD target evaluates (the paper's M in Table 5's estimate)."""
+        return self.num_critics
+
+    def update(self, sample: Callable[[], Batch], step: int, n_updates: int,
+               flops: dict[str, int] | None = None) -> dict[str, Tensor]:
+        """``n_updates`` critic updates on fresh batches, then the policy if ``step`` is due. With a
+        ``flops`` dict, PyTorch's FLOP counter fills in the critic and policy parts."""
+        count = (lambda: FlopCounterMode(display=False)) if flops is not None else nullcontext  # noqa: E731
         metrics: dict[str, Tensor] = {}
         batch = None
-        for _ in range(n_updates):
-            batch = sample()
-            metrics = self.critic_step(batch, step)
-            if self.polyak_every_critic_step:
-                self.update_targets()
-        if batch is not None and step % self.policy_frequency == 0:
-            for _ in range(self.actor_steps_per_update):
-                metrics.update(self.actor_step(batch.obs))
-            if not self.polyak_every_critic_step:
-                self.update_targets()
+        with count() as critic_flops:
+            for _ in range(n_updates):
+                batch = sample()
+                metrics = self.critic_step(batch, step)
+                if self.polyak_every_critic_step:
+                    self.update_targets()
+        with count() as policy_flops:
+            if batch is not None and step % self.policy_frequency == 0:
+                for _ in range(self.actor_steps_per_update):
+                    metrics.update(self.actor_step(batch.obs))
+                if not self.polyak_every_critic_step:
+                    self.update_targets()
+        if flops is not None:
+            flops.update(critic=critic_flops.get_total_flops(), policy=policy_flops.get_total_flops())
         return metrics
 
     def critic_step(self, batch: Batch, step: int) -> dict[str, Tensor]:

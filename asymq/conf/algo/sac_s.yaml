@@ -4,12 +4,13 @@
 _target_: asymq.agents.sac.SACAgent
 name: sac_s
 num_critics: 1
-target: min               # reduction over target critics: min | mean
+target: min               # reduction over target critics: min | mean | min_subset (REDQ)
+num_min: 2                # REDQ's M: the random subset's size (target=min_subset only)
 actor_q: min              # reduction over online critics in the policy loss: min | mean
 policy_frequency: 2       # every 2 env steps the actor and α take 2 steps (CleanRL)
 autotune: true            # tune α toward target_entropy
 alpha: 0.2                # α when autotune is false
-target_entropy: null      # null: -act_dim (CleanRL)
+target_entropy: auto      # auto: -act_dim (CleanRL); or a number
 learning_starts: 25000
 buffer_size: 1000000
 batch_size: 256

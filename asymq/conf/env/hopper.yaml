@@ -4,3 +4,4 @@ name: hopper
 version: v4
 id: Hopper-${.version}
 total_steps: 1000000    # paper Table 1 / Fig 5
+mbpo_target_entropy: -1    # REDQ/MBPO's per-env SAC target entropy (REDQ's code), for algo=redq|avg

@@ -4,3 +4,4 @@ name: humanoid
 version: v4
 id: Humanoid-${.version}
 total_steps: 1000000    # paper Table 1 / Fig 5
+mbpo_target_entropy: -2    # REDQ/MBPO's per-env SAC target entropy (REDQ's code), for algo=redq|avg

@@ -4,3 +4,4 @@ name: walker2d
 version: v4
 id: Walker2d-${.version}
 total_steps: 1000000    # paper Table 1 / Fig 5
+mbpo_target_entropy: -3    # REDQ/MBPO's per-env SAC target entropy (REDQ's code), for algo=redq|avg
