@@ -5,8 +5,10 @@ before any environment or network exists.
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import logging
 import math
+import os
 from pathlib import Path
 from typing import TextIO
 
@@ -22,6 +24,7 @@ from asymq.trainer import Trainer
 
 log = logging.getLogger("asymq")
 RESUME_IGNORED = ("device", "threads", "wandb")  # may change between a run and its resume
+GROUP_IGNORED = ("seed", "algo", "loss", "env", "sweep", "launcher", "device", "threads")  # for W&B groups
 
 
 class ConfigError(ValueError):
@@ -141,12 +144,25 @@ def build_loss(loss_cfgs: list[DictConfig]) -> CriticLoss:
 
 def member_info(cfg: DictConfig, device: torch.device, members: int) -> dict:
     return {"algo": cfg.algo.name, "loss": cfg.loss.name, "env": cfg.env.name, "env_id": cfg.env.id,
-            "seed": int(cfg.seed), "total_steps": int(cfg.total_steps), "device": str(device), "members": members}
+            "seed": int(cfg.seed), "total_steps": int(cfg.total_steps), "device": str(device), "members": members,
+            "slurm_job_id": slurm_job_id()}
 
 
-def wandb_group(cfg: DictConfig) -> str:
+def slurm_job_id() -> str | None:
+    """This job's id as scontrol and scancel take it (``<array>_<task>`` for a job-array task)."""
+    array, task = os.environ.get("SLURM_ARRAY_JOB_ID"), os.environ.get("SLURM_ARRAY_TASK_ID")
+    return f"{array}_{task}" if array and task else os.environ.get("SLURM_JOB_ID")
+
+
+def wandb_group(cfg: DictConfig, overrides: list[str] | None = None) -> str:
+    """W&B group: everything but the seed — env, algo, loss with its parameters, then the other
+    overrides (W&B allows 128 characters; longer names end in a hash)."""
     params = ",".join(f"{k}={v}" for k, v in loss_params(cfg.loss).items())
-    return f"{cfg.env.id}/{cfg.algo.name}/{cfg.loss.name}" + (f"({params})" if params else "")
+    name = f"{cfg.env.id}/{cfg.algo.name}/{cfg.loss.name}" + (f"({params})" if params else "")
+    keys = [(o, o.split("=")[0].lstrip("+~")) for o in overrides or []]
+    extra = sorted(o for o, k in keys if k not in GROUP_IGNORED and not k.startswith(("loss.", "hydra", "wandb.")))
+    name = ",".join([name, *extra])
+    return name if len(name) <= 128 else name[:111] + "~" + hashlib.sha1(name.encode()).hexdigest()[:16]
 
 
 def save_hydra_files(cfg: DictConfig, run_dir: Path, overrides: list[str] | None = None,
@@ -193,7 +209,8 @@ def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str
     capacity = min(int(cfg.algo.buffer_size), 2 * int(cfg.total_steps) + 16)
     buffer = ReplayBuffer(len(seeds), capacity, spec.obs_shape, spec.act_shape, device)
     recorders = [Recorder(d, member_info(c, device, len(cfgs)), agent.extra_metrics, step, OmegaConf.to_container(c.wandb),
-                          wandb_group(c), OmegaConf.to_container(c, resolve=True)) for c, d in zip(cfgs, run_dirs)]
+                          wandb_group(c, overrides[i] if overrides else None), OmegaConf.to_container(c, resolve=True))
+                 for i, (c, d) in enumerate(zip(cfgs, run_dirs))]
     trainer = Trainer(cfg, agent, buffer, recorders, run_dirs, seeds)
     if states:
         trainer.load_checkpoints(states)

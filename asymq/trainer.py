@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 import sys
+import threading
 import time
 from fractions import Fraction
 from pathlib import Path
@@ -29,6 +31,35 @@ from asymq.recorder import Recorder
 log = logging.getLogger("asymq")
 CHECKPOINT_VERSION = 1
 CURRENT_VALUE = ("T", "alpha")  # logged as their value at the end of the interval; the rest as means
+
+
+class StopSignals:
+    """Turns SIGTERM (SLURM preemption and requeue, kill), SIGUSR2 (submitit's timeout warning)
+    and SIGINT into a flag the loop checks between steps. ``forward`` then hands the signal to the
+    handler that was there before (submitit requeues on SIGUSR2)."""
+
+    SIGNALS = (signal.SIGTERM, signal.SIGUSR2, signal.SIGINT)
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self.previous: dict[int, object] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self.previous[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.received = signum
+
+    def restore(self) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        self.previous = {}
+
+    def forward(self) -> None:
+        previous = self.previous.get(self.received)
+        self.restore()
+        if callable(previous):
+            previous(self.received, None)
 
 
 class Interval:
@@ -104,8 +135,11 @@ class Trainer:
         since = (time.time(), self.step)  # for the steps/s of the no-terminal log lines
         bar = tqdm(total=self.total_steps, initial=self.step, unit="step", disable=not sys.stderr.isatty(),
                    mininterval=1.0)
+        signals = StopSignals()
         try:
             while self.step < self.total_steps and self.alive.any():
+                if signals.received:
+                    self._stop_for(signals)
                 t = self.step
                 self._collect(t, interval)
                 if t > self.learning_starts:
@@ -133,13 +167,25 @@ class Trainer:
                     self.save_checkpoint()
         except BaseException as err:
             for e in np.flatnonzero(self.alive):
-                self.recorders[e].finish("failed", f"{type(err).__name__} at step {self.step}: {err}")
+                if self.recorders[e].summary["status"] == "running":
+                    self.recorders[e].finish("failed", f"{type(err).__name__} at step {self.step}: {err}")
             raise
         finally:
+            signals.restore()
             bar.close()
             self.envs.close()
             self.evaluator.close()
         return self._finish()
+
+    def _stop_for(self, signals: StopSignals) -> None:
+        """Preemption, requeue, kill or Ctrl-C: checkpoint now, so the run resumes from here."""
+        name = signal.Signals(signals.received).name
+        self.save_checkpoint()
+        log.warning("%s at step %d: checkpoint saved; rerun the same command to resume", name, self.step)
+        for e in np.flatnonzero(self.alive):
+            self.recorders[e].finish("interrupted", f"{name} at step {self.step}; resumable from its checkpoint")
+        signals.forward()
+        raise SystemExit(128 + signals.received)
 
     def _collect(self, t: int, interval: Interval) -> None:
         """One env step for every member: act, step, store."""

@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import SHORT, cli, summary
+from conftest import SHORT, cli, summary, wandb_records
 
 
 @pytest.mark.parametrize("overrides, words", [
@@ -106,13 +106,40 @@ def test_resume_after_sigkill_finishes_with_every_step_once(tmp_path):
     assert again.returncode == 2 and "already holds a finished run" in again.stderr
 
 
-def test_wandb_offline_writes_a_run_without_network(tmp_path):
+def test_wandb_offline_run_makes_a_dashboard_and_resumes_into_the_same_run(tmp_path):
     run = tmp_path / "run"
-    out = cli(f"hydra.run.dir={run}", *SHORT, "wandb.mode=offline", cwd=tmp_path)
+    settings = [a for a in SHORT if not a.startswith(("total_steps", "checkpoint_every"))]
+    settings += ["total_steps=3000", "checkpoint_every=1000"]
+    args = [f"hydra.run.dir={run}", *settings, "wandb.mode=offline"]
+    env = {**os.environ, "WANDB_MODE": "offline"}
+    proc = subprocess.Popen([sys.executable, "-m", "asymq", *args], cwd=tmp_path, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 240
+    while not (run / "checkpoint.pt").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    out = cli(*args, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
-    runs = list((run / "wandb").glob("offline-run-*"))
-    assert len(runs) == 1 and list(runs[0].glob("run-*.wandb"))
-    assert summary(run)["status"] == "finished"
+    dirs = sorted((run / "wandb").glob("offline-run-*"))
+    assert len(dirs) == 2 and len({d.name.rsplit("-", 1)[1] for d in dirs}) == 1  # one run id: resumed
+    records = wandb_records(run)
+    runs = [r.run for r in records if r.WhichOneof("record_type") == "run"]
+    assert runs and {r.run_id for r in runs} == {dirs[0].name.rsplit("-", 1)[1]}
+    first = runs[-1]
+    group = "Pendulum-v1/ddpg/smse(T=10,clip=2)," + ",".join(sorted(settings[1:]))  # everything but the seed
+    assert len(group) > 128 and first.run_group == group[:111] + first.run_group[111:]  # W&B's limit: hashed tail
+    assert len(first.run_group) == 128
+    assert first.job_type == "ddpg+smse" and list(first.tags) == ["pendulum", "ddpg", "smse"]
+    metrics = {(m.metric.glob_name or m.metric.name): m.metric.step_metric for m in records
+               if m.WhichOneof("record_type") == "metric"}
+    assert metrics["train/*"] == metrics["eval/*"] == "step"
+    history = [{i.key or "/".join(i.nested_key): i.value_json for i in r.history.item}
+               for r in records if r.WhichOneof("record_type") == "history"]
+    assert any("eval/return_mean" in h for h in history) and any("train/critic_loss" in h for h in history)
+    summaries = {u.key or "/".join(u.nested_key): u.value_json
+                 for r in records if r.WhichOneof("record_type") == "summary" for u in r.summary.update}
+    assert float(summaries["final_eval_return"]) == pytest.approx(summary(run)["final_eval_return"])
 
 
 def _finished_runs(sweep: Path, keys: tuple[str, ...]) -> list[str]:

@@ -8,6 +8,7 @@ defaults:
   - env: hopper
   - launcher: basic
   - optional paper: ${algo}_${loss}_${env}
+  - sweep: null             # sweep=NAME runs a preset of conf/sweep/ (the paper's sweeps)
 
 seed: 1
 device: auto              # auto | cpu | cuda
@@ -32,5 +33,5 @@ hydra:
   job:
     config:
       override_dirname:
-        exclude_keys: [hydra.launcher, hydra.sweep.dir, launcher, wandb.mode, device, threads]
+        exclude_keys: [sweep, launcher, wandb.mode, wandb.project, device, threads]
   output_subdir: null     # asymq writes .hydra/ itself, after checking it overwrites nothing

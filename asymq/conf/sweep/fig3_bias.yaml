@@ -1,0 +1,21 @@
+# @package _global_
+# Paper Fig 3: DDPG, TD3 and DDPG+SMSE over the temperature grid on Walker2d and Ant, 5 seeds
+# (70 runs). The estimation-bias measurement (bias.points=20) joins once the report issue lands.
+# Run: python -m asymq sweep=fig3_bias [overrides, e.g. launcher=slurm or seed=1]
+defaults:
+  - override /hydra/sweeper: union
+
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: sweeps/fig3_bias          # fixed: relaunching the same command completes the unfinished runs
+  sweeper:
+    params:
+      env: "walker2d,ant"
+      seed: "1,2,3,4,5"
+    grids:
+      - algo: "ddpg,td3"
+        loss: mse
+      - algo: ddpg
+        loss: smse
+        loss.T: "3,5,10,20,50"

@@ -1,0 +1,25 @@
+# @package _global_
+# Paper Table 5 and Figs 11-12: REDQ, AVG, AVG+SMSE (T from conf/loss) and SAC-S+SMSE on
+# Hopper, Walker2d and Ant, 3 seeds. REDQ and AVG run 300K steps (Table 5: REDQ's best came by
+# 125K on Hopper and 300K on Walker2d and Ant); SAC-S+SMSE runs the env's budget.
+# Run: python -m asymq sweep=table5_ensembles [overrides, e.g. launcher=slurm or seed=1]
+defaults:
+  - override /hydra/sweeper: union
+
+hydra:
+  mode: MULTIRUN
+  sweep:
+    dir: sweeps/table5_ensembles          # fixed: relaunching the same command completes the unfinished runs
+  sweeper:
+    params:
+      env: "hopper,walker2d,ant"
+      seed: "1,2,3"
+    grids:
+      - algo: "redq,avg"
+        loss: mse
+        total_steps: 300000
+      - algo: avg
+        loss: smse
+        total_steps: 300000
+      - algo: sac_s
+        loss: smse
