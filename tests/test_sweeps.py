@@ -98,3 +98,13 @@ def test_a_preset_runs_and_a_relaunch_completes_only_unfinished_runs(tmp_path):
     assert again.returncode == 0 and again.stdout.count("already holds a finished run") == 4
     assert summary(redo)["status"] == "finished"
     assert all((r / "train.csv").read_bytes() == b for r, b in kept.items())
+
+
+def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
+    """T so small that −td/T overflows: that job's critic loss is NaN at its first update."""
+    sweep = tmp_path / "sweep"
+    out = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, "loss.clip=null", "loss.T=1e-45,3,5", cwd=tmp_path)
+    assert out.returncode != 0  # the sweep reports its failure at the end ...
+    status = {OmegaConf.load(r / ".hydra" / "config.yaml").loss.T: summary(r) for r in sweep.iterdir() if r.is_dir()}
+    assert status[1e-45]["status"] == "failed" and "NaN or infinite at step" in status[1e-45]["error"]
+    assert status[3.0]["status"] == status[5.0]["status"] == "finished"  # ... after the others ran
