@@ -28,6 +28,14 @@ def agent(algo, seeds=(1,), **over):
     return cls(**kwargs, spec=SPEC, loss=MSE(), seeds=list(seeds), device=CPU)
 
 
+def rewound(agent, fn):
+    """``fn()``, then the agent's update stream wound back, so a test can redraw the same noise."""
+    state = agent.update_gens[0].get_state()
+    out = fn()
+    agent.update_gens[0].set_state(state)
+    return out, agent.update_gens[0]
+
+
 def batch(E=1, B=8, seed=0):
     g = torch.Generator().manual_seed(seed)
     return Batch(torch.randn(E, B, 3, generator=g), torch.rand(E, B, 2, generator=g) * 2 - 1,
@@ -95,10 +103,8 @@ def test_ddpg_target_is_r_plus_gamma_target_q_of_target_action():
 def test_td3_target_smooths_then_takes_the_min():
     a = agent("td3")
     b = batch()
-    state = a.update_gens[0].get_state()
-    y = a.td_target(b)
-    a.update_gens[0].set_state(state)
-    noise = torch.randn((8, 2), generator=a.update_gens[0])
+    y, g = rewound(a, lambda: a.td_target(b))
+    noise = torch.randn((8, 2), generator=g)
     noise = (noise * 0.2).clamp(-0.5, 0.5) * torch.tensor([2.0, 1.0])
     with torch.no_grad():
         next_a = (a.actor_target(b.next_obs) + noise).clamp(torch.tensor([-2.0, -1.0]), torch.tensor([2.0, 1.0]))
@@ -122,10 +128,8 @@ def test_sac_target_has_the_entropy_term(algo, K):
     with torch.no_grad():
         a.log_alpha.fill_(math.log(0.3))
     b = batch()
-    state = a.update_gens[0].get_state()
-    y = a.td_target(b)
-    a.update_gens[0].set_state(state)
-    noise = torch.randn((8, 2), generator=a.update_gens[0])
+    y, g = rewound(a, lambda: a.td_target(b))
+    noise = torch.randn((8, 2), generator=g)
     with torch.no_grad():
         next_a, log_prob = a.actor.sample(b.next_obs, noise[None])
         q = a.critic_target(b.next_obs, next_a)

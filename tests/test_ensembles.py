@@ -16,7 +16,7 @@ from asymq.nets import QEnsemble
 from asymq.train import ConfigError, train, validate
 
 from conftest import short_cfg, summary
-from test_agents import SPEC, CPU, batch
+from test_agents import CPU, SPEC, batch, rewound
 
 SMALL = ["algo.hidden=[64,64]"]
 
@@ -68,11 +68,9 @@ def test_redq_target_is_subset_min_minus_the_entropy_term():
     with torch.no_grad():
         a.log_alpha.fill_(math.log(0.2))
     b = batch()
-    state = a.update_gens[0].get_state()
-    y = a.td_target(b)
-    a.update_gens[0].set_state(state)
-    subset = torch.randperm(10, generator=a.update_gens[0])[:2]
-    noise = torch.randn((8, 2), generator=a.update_gens[0])
+    y, g = rewound(a, lambda: a.td_target(b))
+    subset = torch.randperm(10, generator=g)[:2]
+    noise = torch.randn((8, 2), generator=g)
     with torch.no_grad():
         next_a, log_prob = a.actor.sample(b.next_obs, noise[None])
         q_all = a.critic_target(b.next_obs, next_a)
@@ -84,10 +82,8 @@ def test_redq_target_is_subset_min_minus_the_entropy_term():
 def test_avg_target_is_the_mean_of_all_critics():
     a = ensemble("avg")
     b = batch()
-    state = a.update_gens[0].get_state()
-    y = a.td_target(b)
-    a.update_gens[0].set_state(state)
-    noise = torch.randn((8, 2), generator=a.update_gens[0])
+    y, g = rewound(a, lambda: a.td_target(b))
+    noise = torch.randn((8, 2), generator=g)
     with torch.no_grad():
         next_a, log_prob = a.actor.sample(b.next_obs, noise[None])
         q = a.critic_target(b.next_obs, next_a).mean(1, keepdim=True) - a.alpha * log_prob[:, None]
@@ -97,10 +93,8 @@ def test_avg_target_is_the_mean_of_all_critics():
 def test_policy_uses_the_mean_of_all_online_critics():
     a = ensemble("redq")
     obs = batch().obs
-    state = a.update_gens[0].get_state()
-    loss, _ = a.policy_loss(obs)
-    a.update_gens[0].set_state(state)
-    noise = torch.randn((8, 2), generator=a.update_gens[0])
+    (loss, _), g = rewound(a, lambda: a.policy_loss(obs))
+    noise = torch.randn((8, 2), generator=g)
     action, log_prob = a.actor.sample(obs, noise[None])
     expected = (a.alpha[:, None] * log_prob - a.critic(obs, action).mean(1)).mean(-1)
     assert torch.allclose(loss, expected, atol=1e-6)
