@@ -1,14 +1,19 @@
 """Replay buffer with a member axis, storing each observation once (DESIGN.md §5, §10).
 
-Rows form a ring per member. Row r holds an observation and, once the agent acted on it, the
-action, reward and termination flag; its next observation is row r+1. When an episode ends
-(terminated or truncated) the final observation goes into row r+1 as usual and the next
-episode's first observation into row r+2, so the final row starts no transition: no
-transition joins two episodes, truncations bootstrap from their true final observation, and
-terminations are flagged not to bootstrap. Valid transition rows sit in a FIFO per member
-(rows are written and overwritten in order, so valid rows leave in the order they came),
-which makes uniform sampling exact and O(1). Bookkeeping is numpy on the CPU; storage lives
-on the training device.
+Each env of each member writes its own stream of rows (a ring). Row r holds an observation and,
+once the agent acted on it, the action, reward and flags; its next observation is row r+1. When
+an episode ends the final observation goes into row r+1 as usual and the next episode's first
+observation into row r+2, so the final row starts no transition: no transition joins two
+episodes, truncations bootstrap from their true final observation, terminations do not
+bootstrap. Valid transition rows sit in a FIFO per stream (rows are written and overwritten in
+order, so valid rows leave in the order they came), which makes uniform sampling exact and O(1).
+
+Stacked frames (Atari) are stored once: a row keeps only the newest frame and its time in the
+episode, and a stack is rebuilt from the rows before it at sample time, padded with the
+episode's first frame as gymnasium's FrameStackObservation does. n-step returns are summed at
+sample time, stopping at the episode's end (no bootstrap after a termination, bootstrap from the
+final observation after a truncation) or at the newest row. Bookkeeping is numpy on the CPU;
+storage lives on the training device.
 """
 from __future__ import annotations
 
@@ -20,101 +25,153 @@ from torch import Tensor
 
 
 class Batch(NamedTuple):
-    obs: Tensor         # [E, B, *obs_shape]
-    action: Tensor      # [E, B, *act_shape]
-    reward: Tensor      # [E, B]
-    next_obs: Tensor    # [E, B, *obs_shape]
-    terminated: Tensor  # [E, B] float: 1 = no bootstrap
+    obs: Tensor       # [E, B, *obs_shape]
+    action: Tensor    # [E, B, *act_shape]
+    reward: Tensor    # [E, B]  the n-step discounted reward sum
+    next_obs: Tensor  # [E, B, *obs_shape]  the observation to bootstrap from
+    discount: Tensor  # [E, B]  γ^k, or 0 where the episode terminated within the n steps
 
 
 class ReplayBuffer:
     def __init__(self, members: int, capacity: int, obs_shape: tuple[int, ...], act_shape: tuple[int, ...],
                  device: torch.device, obs_dtype: torch.dtype = torch.float32,
-                 act_dtype: torch.dtype = torch.float32) -> None:
-        if capacity < 3:
-            raise ValueError(f"buffer capacity must be at least 3 rows (got {capacity}).")
-        E, self.capacity, self.device = members, capacity, device
-        self.obs = torch.zeros((E, capacity, *obs_shape), dtype=obs_dtype, device=device)
-        self.action = torch.zeros((E, capacity, *act_shape), dtype=act_dtype, device=device)
-        self.reward = torch.zeros((E, capacity), device=device)
-        self.terminated = torch.zeros((E, capacity), device=device)
-        self.valid_rows = torch.zeros((E, capacity), dtype=torch.long, device=device)  # FIFO of rows
-        self.cur = np.zeros(E, np.int64)           # row holding each member's latest observation
-        self.filled = np.zeros(E, np.int64)        # rows ever written, capped at capacity
-        self.head = np.zeros(E, np.int64)          # FIFO front
-        self.count = np.zeros(E, np.int64)         # FIFO length = sampleable transitions
-        self.is_valid = np.zeros((E, capacity), bool)
-        self._members = np.arange(E)
-        self._m = torch.arange(E, device=device)
+                 act_dtype: torch.dtype = torch.float32, envs_per_member: int = 1, frame_stack: int = 1) -> None:
+        """``capacity`` rows per member, shared by its ``envs_per_member`` streams."""
+        self.E, self.N, self.S = members, envs_per_member, members * envs_per_member
+        self.rows = capacity // envs_per_member
+        if self.rows < max(3, frame_stack + 1):
+            raise ValueError(f"buffer capacity must be at least {max(3, frame_stack + 1)} rows per env "
+                             f"(got {self.rows}).")
+        self.device, self.frame_stack, self.obs_shape = device, frame_stack, tuple(obs_shape)
+        frame = self.obs_shape[1:] if frame_stack > 1 else self.obs_shape
+        S, R = self.S, self.rows
+        self.obs = torch.zeros((S, R, *frame), dtype=obs_dtype, device=device)
+        self.action = torch.zeros((S, R, *act_shape), dtype=act_dtype, device=device)
+        self.reward = torch.zeros((S, R), device=device)
+        self.terminated = torch.zeros((S, R), dtype=torch.bool, device=device)
+        self.ends = torch.zeros((S, R), dtype=torch.bool, device=device)  # an episode ended at this row
+        self.t_in_ep = torch.zeros((S, R), dtype=torch.int32, device=device) if frame_stack > 1 else None
+        self.valid_rows = torch.zeros((S, R), dtype=torch.long, device=device)  # FIFO of transition rows
+        self.cur = np.zeros(S, np.int64)      # row holding each stream's latest observation
+        self.filled = np.zeros(S, np.int64)   # rows ever written, capped at the ring size
+        self.head = np.zeros(S, np.int64)     # FIFO front
+        self.count = np.zeros(S, np.int64)    # FIFO length = sampleable transitions
+        self.is_valid = np.zeros((S, R), bool)
+        self.ep_t = np.zeros(S, np.int64)     # time in the episode of each stream's latest row
+        self._streams = np.arange(S)
+        self._s = torch.arange(S, device=device)
 
     def __len__(self) -> int:
-        return int(self.count.min())
+        return int(self.count.reshape(self.E, self.N).sum(1).min())
 
-    def _claim(self, rows: np.ndarray, members: np.ndarray) -> None:
-        """Rows are about to be overwritten: drop the transitions that start there."""
-        gone = self.is_valid[members, rows]
-        self.head[members[gone]] = (self.head[members[gone]] + 1) % self.capacity
-        self.count[members[gone]] -= 1
-        self.is_valid[members, rows] = False
-        self.filled[members] = np.minimum(self.filled[members] + 1, self.capacity)
+    def _pop(self, streams: np.ndarray, rows: np.ndarray) -> None:
+        gone = self.is_valid[streams, rows]
+        s = streams[gone]
+        self.head[s] = (self.head[s] + 1) % self.rows
+        self.count[s] -= 1
+        self.is_valid[streams, rows] = False
 
-    def _write_obs(self, obs: np.ndarray, members: np.ndarray, rows: np.ndarray) -> None:
-        self._claim(rows, members)
-        self.obs[torch.as_tensor(members), torch.as_tensor(rows)] = torch.as_tensor(obs, device=self.device).to(self.obs.dtype)
+    def _claim(self, rows: np.ndarray, streams: np.ndarray) -> None:
+        """Rows are about to be overwritten: drop the transitions that start there (and, with
+        stacked frames, those whose stack reaches back into them)."""
+        self._pop(streams, rows)
+        for d in range(1, self.frame_stack):
+            self._pop(streams, (rows + d) % self.rows)
+        self.filled[streams] = np.minimum(self.filled[streams] + 1, self.rows)
 
-    def start(self, obs: np.ndarray, members: np.ndarray | None = None) -> None:
+    def _write_obs(self, obs: np.ndarray, streams: np.ndarray, rows: np.ndarray, episode_t: np.ndarray) -> None:
+        self._claim(rows, streams)
+        if self.frame_stack > 1:
+            obs = obs[:, -1]  # the newest frame; the rest are earlier rows
+            self.t_in_ep[torch.as_tensor(streams), torch.as_tensor(rows)] = torch.as_tensor(
+                episode_t, dtype=torch.int32, device=self.device)
+        self.obs[torch.as_tensor(streams), torch.as_tensor(rows)] = torch.as_tensor(obs, device=self.device).to(self.obs.dtype)
+        self.ep_t[streams] = episode_t
+
+    def start(self, obs: np.ndarray, streams: np.ndarray | None = None) -> None:
         """First observation of an episode (at the start, or after a resume cut the last one short)."""
-        members = self._members if members is None else members
-        rows = np.where(self.filled[members] > 0, (self.cur[members] + 1) % self.capacity, self.cur[members])
-        self._write_obs(obs, members, rows)
-        self.cur[members] = rows
+        streams = self._streams if streams is None else streams
+        rows = np.where(self.filled[streams] > 0, (self.cur[streams] + 1) % self.rows, self.cur[streams])
+        self._write_obs(obs, streams, rows, np.zeros(len(streams), np.int64))
+        self.cur[streams] = rows
 
     def add(self, action: np.ndarray, reward: np.ndarray, terminated: np.ndarray, next_obs: np.ndarray,
             done: np.ndarray, reset_obs: np.ndarray) -> None:
-        """One env step for every member: ``next_obs`` is the final observation where ``done``,
+        """One env step for every stream: ``next_obs`` is the final observation where ``done``,
         ``reset_obs`` the next episode's first observation (used only where ``done``)."""
-        m, rows = self._m, self.cur.copy()
+        rows = self.cur.copy()
         r = torch.as_tensor(rows, device=self.device)
-        self.action[m, r] = torch.as_tensor(action, device=self.device).to(self.action.dtype)
-        self.reward[m, r] = torch.as_tensor(reward, dtype=torch.float32, device=self.device)
-        self.terminated[m, r] = torch.as_tensor(terminated, dtype=torch.float32, device=self.device)
-        nxt = (rows + 1) % self.capacity
-        self._write_obs(next_obs, self._members, nxt)
-        self.valid_rows[m, torch.as_tensor((self.head + self.count) % self.capacity, device=self.device)] = r
-        self.is_valid[self._members, rows] = True
+        self.action[self._s, r] = torch.as_tensor(action, device=self.device).to(self.action.dtype)
+        self.reward[self._s, r] = torch.as_tensor(reward, dtype=torch.float32, device=self.device)
+        self.terminated[self._s, r] = torch.as_tensor(terminated, device=self.device)
+        self.ends[self._s, r] = torch.as_tensor(done, device=self.device)
+        nxt = (rows + 1) % self.rows
+        self._write_obs(next_obs, self._streams, nxt, self.ep_t + 1)
+        self.valid_rows[self._s, torch.as_tensor((self.head + self.count) % self.rows, device=self.device)] = r
+        self.is_valid[self._streams, rows] = True
         self.count += 1
         self.cur = nxt
         if done.any():
             d = np.flatnonzero(done)
-            self.cur[d] = (nxt[d] + 1) % self.capacity
-            self._write_obs(reset_obs[d], d, self.cur[d])
+            self.cur[d] = (nxt[d] + 1) % self.rows
+            self._write_obs(reset_obs[d], d, self.cur[d], np.zeros(len(d), np.int64))
 
-    def sample(self, batch_size: int, gens: list[torch.Generator]) -> Batch:
-        """``batch_size`` transitions per member, uniform with replacement, member e drawing from gens[e]."""
+    def _observation(self, streams: Tensor, rows: Tensor) -> Tensor:
+        if self.frame_stack == 1:
+            return self.obs[streams, rows]
+        back = self.t_in_ep[streams, rows].long()
+        frames = [self.obs[streams, (rows - torch.clamp(back, max=k)) % self.rows]
+                  for k in range(self.frame_stack - 1, -1, -1)]
+        return torch.stack(frames, dim=2)
+
+    def sample(self, batch_size: int, gens: list[torch.Generator], gamma: float, n_step: int = 1) -> Batch:
+        """``batch_size`` transitions per member, uniform with replacement over all its envs' rows,
+        member e drawing from gens[e]; n-step returns discounted by ``gamma``."""
+        counts = self.count.reshape(self.E, self.N)
         k = torch.stack([torch.randint(int(n), (batch_size,), generator=g, device=self.device)
-                         for n, g in zip(self.count, gens)])
-        pos = (k + torch.as_tensor(self.head, device=self.device)[:, None]) % self.capacity
-        rows = self.valid_rows.gather(1, pos)
-        m = torch.arange(len(gens), device=self.device)[:, None]
-        return Batch(self.obs[m, rows], self.action[m, rows], self.reward[m, rows],
-                     self.obs[m, (rows + 1) % self.capacity], self.terminated[m, rows])
+                         for n, g in zip(counts.sum(1), gens)])
+        cum = torch.as_tensor(counts.cumsum(1), device=self.device)
+        env = torch.searchsorted(cum, k, right=True)
+        k = k - torch.where(env > 0, cum.gather(1, (env - 1).clamp(min=0)), torch.zeros_like(k))
+        s = env + torch.arange(self.E, device=self.device)[:, None] * self.N
+        pos = (k + torch.as_tensor(self.head, device=self.device)[s]) % self.rows
+        row = self.valid_rows[s, pos]
+        cur = torch.as_tensor(self.cur, device=self.device)[s]
+        reward = torch.zeros(row.shape, device=self.device)
+        discount = torch.ones(row.shape, device=self.device)
+        alive = torch.ones(row.shape, dtype=torch.bool, device=self.device)
+        nxt = row
+        for j in range(n_step):
+            rj = (row + j) % self.rows
+            reward = torch.where(alive, reward + gamma**j * self.reward[s, rj], reward)
+            nxt = torch.where(alive, (rj + 1) % self.rows, nxt)
+            discount = torch.where(alive, gamma ** (j + 1) * (~self.terminated[s, rj]), discount)
+            alive = alive & ~self.ends[s, rj] & ((rj + 1) % self.rows != cur)
+        return Batch(self._observation(s, row), self.action[s, row], reward, self._observation(s, nxt), discount)
 
     # --- checkpoints: one member at a time, only the rows written so far ---------------------
     def member_state(self, e: int) -> dict:
-        n, k = int(self.filled[e]), int(self.count[e])
-        rows = lambda t: t[e, :n].to("cpu", copy=True)  # noqa: E731  (a copy: a view would save all rows)
-        fifo = (self.head[e] + torch.arange(k)) % self.capacity
-        return {"obs": rows(self.obs), "action": rows(self.action), "reward": rows(self.reward),
-                "terminated": rows(self.terminated), "valid_rows": self.valid_rows[e].cpu()[fifo],
-                "is_valid": torch.from_numpy(self.is_valid[e, :n].copy()),
-                "counters": torch.tensor([self.cur[e], n])}
+        streams = []
+        for s in range(e * self.N, (e + 1) * self.N):
+            n, k = int(self.filled[s]), int(self.count[s])
+            rows = lambda t: t[s, :n].to("cpu", copy=True)  # noqa: E731  (a copy: a view would save all rows)
+            fifo = (self.head[s] + torch.arange(k)) % self.rows
+            state = {name: rows(getattr(self, name)) for name in ("obs", "action", "reward", "terminated", "ends")}
+            if self.t_in_ep is not None:
+                state["t_in_ep"] = rows(self.t_in_ep)
+            state.update(valid_rows=self.valid_rows[s].cpu()[fifo], is_valid=torch.from_numpy(self.is_valid[s, :n].copy()),
+                         counters=torch.tensor([self.cur[s], n, self.ep_t[s]]))
+            streams.append(state)
+        return {"streams": streams}
 
     def load_member_state(self, e: int, state: dict) -> None:
-        n, k = state["obs"].shape[0], state["valid_rows"].shape[0]
-        for name in ("obs", "action", "reward", "terminated"):
-            getattr(self, name)[e, :n] = state[name].to(self.device)
-        self.valid_rows[e, :k] = state["valid_rows"].to(self.device)
-        self.is_valid[e] = False
-        self.is_valid[e, :n] = state["is_valid"].numpy()
-        self.cur[e], self.filled[e] = state["counters"].tolist()
-        self.head[e], self.count[e] = 0, k
+        for s, st in zip(range(e * self.N, (e + 1) * self.N), state["streams"]):
+            n, k = st["obs"].shape[0], st["valid_rows"].shape[0]
+            for name in ("obs", "action", "reward", "terminated", "ends", "t_in_ep"):
+                if name in st:
+                    getattr(self, name)[s, :n] = st[name].to(self.device)
+            self.valid_rows[s, :k] = st["valid_rows"].to(self.device)
+            self.is_valid[s] = False
+            self.is_valid[s, :n] = st["is_valid"].numpy()
+            self.cur[s], self.filled[s], self.ep_t[s] = st["counters"].tolist()
+            self.head[s], self.count[s] = 0, k

@@ -1,4 +1,5 @@
-"""Evaluation episodes of the deterministic policy (paper B.2: separate envs, 10 seeds)."""
+"""Evaluation episodes of the greedy policy (paper B.2: separate envs, 10 seeds): deterministic
+for continuous actions, ε_eval-greedy for DQN; whole games with unclipped rewards on Atari."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,6 +8,12 @@ from omegaconf import DictConfig
 
 from asymq import envs, seeding
 from asymq.agents.base import Agent
+
+
+def as_input(obs: np.ndarray, device: torch.device) -> torch.Tensor:
+    """Observations as the networks take them: floats as float32, frames (uint8, bool) as they are."""
+    x = torch.as_tensor(obs, device=device)
+    return x.float() if x.is_floating_point() else x
 
 
 class Evaluator:
@@ -18,8 +25,8 @@ class Evaluator:
     """
 
     def __init__(self, env_cfg: DictConfig, member_seeds: list[int], episodes: int) -> None:
-        self.envs = [[envs.make(env_cfg) for _ in range(episodes)] for _ in member_seeds]
-        self.seeds = [[seeding.derive(s, "eval", i) for i in range(episodes)] for s in member_seeds]
+        self.envs = [[envs.make(env_cfg, train=False) for _ in range(episodes)] for _ in member_seeds]
+        self.seeds = [[seeding.env_seed(s, "eval", i) for i in range(episodes)] for s in member_seeds]
 
     def __call__(self, agent: Agent, members: list[int]) -> tuple[np.ndarray, np.ndarray]:
         """Returns and lengths [E, episodes] (NaN for members not asked for)."""
@@ -31,12 +38,14 @@ class Evaluator:
             for i, (env, seed) in enumerate(zip(self.envs[e], self.seeds[e])):
                 o, _ = env.reset(seed=seed)
                 if obs is None:
-                    obs = np.zeros((E, n, *o.shape), np.float32)
+                    obs = np.zeros((E, n, *o.shape), o.dtype)
                 obs[e, i] = o
                 active[e, i] = True
                 returns[e, i] = 0.0
         while active.any():
-            actions = np.nan_to_num(agent.act(torch.as_tensor(obs, device=agent.device), explore=False).cpu().numpy())
+            actions = agent.act(as_input(obs, agent.device), explore=False).cpu().numpy()
+            if not agent.discrete:
+                actions = np.nan_to_num(actions)
             for e, i in zip(*np.nonzero(active)):
                 o, r, terminated, truncated, _ = self.envs[e][i].step(actions[e, i])
                 obs[e, i] = o

@@ -124,3 +124,67 @@ class GaussianActor(nn.Module):
 
     def deterministic(self, obs: Tensor) -> Tensor:
         return torch.tanh(self(obs)[0]) * self.scale + self.offset
+
+
+class EnsembleConv2d(nn.Module):
+    """A conv layer for E members at once (one grouped convolution): x [E, B, C, H, W] → [E, B, C', H', W'].
+    Initialised like ``torch.nn.Conv2d`` (U(±1/√fan_in)), member e from its own generator."""
+
+    def __init__(self, members: int, c_in: int, c_out: int, kernel: int, stride: int,
+                 gens: list[torch.Generator]) -> None:
+        super().__init__()
+        self.stride = stride
+        self.weight = nn.Parameter(torch.empty(members, c_out, c_in, kernel, kernel))
+        self.bias = nn.Parameter(torch.empty(members, c_out))
+        bound = 1.0 / math.sqrt(c_in * kernel * kernel)
+        with torch.no_grad():
+            for e, g in enumerate(gens):
+                self.weight[e].uniform_(-bound, bound, generator=g)
+                self.bias[e].uniform_(-bound, bound, generator=g)
+
+    def forward(self, x: Tensor) -> Tensor:
+        E, B = x.shape[:2]
+        y = torch.nn.functional.conv2d(x.transpose(0, 1).reshape(B, E * x.shape[2], *x.shape[3:]),
+                                       self.weight.flatten(0, 1), self.bias.flatten(), self.stride, groups=E)
+        return y.view(B, E, -1, *y.shape[2:]).transpose(0, 1)
+
+
+class QNetwork(nn.Module):
+    """Q(s, ·) for discrete actions, per member: obs [E, B, *obs] → [E, 1, B, n_actions].
+
+    ``torso``: ``mlp`` (CleanRL's DQN: 120-84 on CartPole; ``hidden`` sets it), ``minatar`` (the
+    MinAtar paper's net: conv 16 3×3 → FC 128, on (10, 10, C) bool frames) or ``nature`` (the
+    Nature DQN CNN: 32-8-4, 64-4-2, 64-3-1, FC 512, on (4, 84, 84) uint8 frames / 255)."""
+
+    def __init__(self, members: int, obs_shape: tuple[int, ...], n_actions: int, torso: str, hidden: list[int],
+                 gens: list[torch.Generator]) -> None:
+        super().__init__()
+        self.torso = torso
+        if torso == "mlp":
+            self.convs = nn.ModuleList()
+            flat = obs_shape[0]
+        elif torso == "minatar":
+            h, w, c = obs_shape
+            self.convs = nn.ModuleList([EnsembleConv2d(members, c, 16, 3, 1, gens)])
+            flat, hidden = 16 * (h - 2) * (w - 2), [128]
+        elif torso == "nature":
+            c, h, w = obs_shape
+            self.convs = nn.ModuleList([EnsembleConv2d(members, c, 32, 8, 4, gens),
+                                        EnsembleConv2d(members, 32, 64, 4, 2, gens),
+                                        EnsembleConv2d(members, 64, 64, 3, 1, gens)])
+            for k, s in ((8, 4), (4, 2), (3, 1)):
+                h, w = (h - k) // s + 1, (w - k) // s + 1
+            flat, hidden = 64 * h * w, [512]
+        else:
+            raise ValueError(f"algo.torso must be mlp, minatar or nature (got {torso}).")
+        self.head = MLP(members, 1, [flat, *hidden, n_actions], gens)
+
+    def forward(self, obs: Tensor) -> Tensor:
+        x = obs.float()
+        if self.torso == "minatar":
+            x = x.permute(0, 1, 4, 2, 3)  # HWC → CHW
+        elif self.torso == "nature":
+            x = x / 255.0
+        for conv in self.convs:
+            x = torch.relu(conv(x))
+        return self.head(x.flatten(2).unsqueeze(1))

@@ -11,13 +11,18 @@ import torch
 from torch import Tensor
 
 # A stream's number is part of the seed derivation: append new streams, never renumber.
-STREAMS = {"init": 0, "explore": 1, "replay": 2, "update": 3, "env": 4, "eval": 5, "resume": 6}
+STREAMS = {"init": 0, "explore": 1, "replay": 2, "update": 3, "env": 4, "eval": 5, "resume": 6, "eval_act": 7}
 
 
 def derive(seed: int, stream: str, *extra: int) -> int:
     """A 63-bit seed for ``stream`` of the member with ``seed`` (and optional extra keys)."""
     words = np.random.SeedSequence([seed, STREAMS[stream], *extra]).generate_state(2, np.uint32)
     return (int(words[0]) << 31) ^ int(words[1])
+
+
+def env_seed(seed: int, stream: str, *extra: int) -> int:
+    """A 32-bit seed for an environment's reset (MinAtar's numpy RandomState takes no more)."""
+    return derive(seed, stream, *extra) % 2**32
 
 
 def generators(seeds: list[int], stream: str, device: torch.device | str = "cpu") -> list[torch.Generator]:

@@ -12,11 +12,13 @@ import os
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
 import torch
 from hydra.utils import get_class
 from omegaconf import DictConfig, OmegaConf
 
 from asymq import checkpoint, envs
+from asymq.config import CONF_DIR
 from asymq.buffer import ReplayBuffer
 from asymq.losses import CriticLoss
 from asymq.recorder import Recorder, read_summary
@@ -53,15 +55,55 @@ def resolve_device(device: str) -> torch.device:
     return torch.device("cuda" if device == "cuda" or (device == "auto" and torch.cuda.is_available()) else "cpu")
 
 
+def algo_kwargs(algo_cfg: DictConfig) -> dict:
+    """The algo config as constructor arguments (without _target_ and the per-family tables)."""
+    algo = OmegaConf.to_container(algo_cfg, resolve=True)
+    return {k: v for k, v in algo.items() if k not in ("_target_", "families")}
+
+
+def _algo_class(name: str) -> type:
+    """The agent class an algo config names (td3 inherits ddpg's, and so on)."""
+    cfg = OmegaConf.load(CONF_DIR / "algo" / f"{name}.yaml")
+    return get_class(cfg._target_) if "_target_" in cfg else _algo_class(str(cfg.defaults[0]))
+
+
+def check_action_space(cfg: DictConfig, algo_cls: type) -> None:
+    """Discrete algos on discrete envs only (and continuous on continuous), before anything else
+    of the algo config is resolved."""
+    wanted = "discrete" if algo_cls.discrete else "continuous"
+    if cfg.env.actions == wanted:
+        return
+    algos = {"discrete": [], "continuous": []}
+    for path in sorted((CONF_DIR / "algo").glob("*.yaml")):
+        algos["discrete" if _algo_class(path.stem).discrete else "continuous"].append(path.stem)
+    envs_of = {"discrete": [], "continuous": []}
+    for path in sorted((CONF_DIR / "env").glob("*.yaml")):
+        envs_of[OmegaConf.load(path).actions].append(path.stem)
+    def short(names: list[str]) -> str:  # minatar_asterix, minatar_breakout, ... → minatar_*
+        families = {n.split("_")[0] for n in names if sum(m.startswith(n.split("_")[0] + "_") for m in names) > 1}
+        return ", ".join(sorted({f"{n.split('_')[0]}_*" if n.split("_")[0] in families else n for n in names}))
+
+    raise ConfigError(
+        f"algo={cfg.algo.name} needs {wanted} actions but env={cfg.env.name} has {cfg.env.actions} ones: "
+        f"the discrete algos ({', '.join(algos['discrete'])}) fit {short(envs_of['discrete'])}; "
+        f"the continuous ones ({', '.join(algos['continuous'])}) fit {short(envs_of['continuous'])}.")
+
+
 def validate(cfg: DictConfig) -> None:
     """Every check that needs only the config; raises ConfigError."""
     try:
         loss_cls, algo_cls = get_class(cfg.loss._target_), get_class(cfg.algo._target_)
+        check_action_space(cfg, algo_cls)
         loss_cls.check(**loss_params(cfg.loss))
-        algo_cls.check(**{k: v for k, v in cfg.algo.items() if k != "_target_"})
+        algo_cls.check(**algo_kwargs(cfg.algo))
         envs.check(cfg.env)
     except (ValueError, ImportError) as err:
         raise ConfigError(str(err)) from None
+    if not (isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1):
+        raise ConfigError(f"env.num_envs must be a whole number >= 1 (got {cfg.env.num_envs}).")
+    if int(cfg.total_steps) % int(cfg.env.num_envs):
+        raise ConfigError(f"total_steps ({cfg.total_steps}) must be a multiple of env.num_envs "
+                          f"({cfg.env.num_envs}): every step moves all of a run's envs.")
     if not int(cfg.total_steps) > int(cfg.algo.learning_starts):
         raise ConfigError(f"total_steps ({cfg.total_steps}) must exceed algo.learning_starts "
                           f"({cfg.algo.learning_starts}): raise total_steps or lower algo.learning_starts.")
@@ -142,6 +184,21 @@ def build_loss(loss_cfgs: list[DictConfig]) -> CriticLoss:
     return get_class(loss_cfgs[0]._target_)(**tensors)
 
 
+def make_buffer(cfg: DictConfig, spec: envs.EnvSpec, members: int, device: torch.device) -> ReplayBuffer:
+    """The replay buffer for ``cfg``: algo.buffer_size rows per member (fewer when the run is
+    shorter), frames stored once, actions as integers for discrete envs."""
+    N = int(cfg.env.num_envs)
+    capacity = min(int(cfg.algo.buffer_size), 2 * int(cfg.total_steps) + 16 * N)
+    obs_dtype = torch.float32 if np.issubdtype(spec.obs_dtype, np.floating) else getattr(torch, str(spec.obs_dtype))
+    return ReplayBuffer(members, capacity, spec.obs_shape, spec.act_shape, device, obs_dtype=obs_dtype,
+                        act_dtype=torch.long if spec.n_actions else torch.float32, envs_per_member=N,
+                        frame_stack=spec.obs_shape[0] if cfg.env.family == "atari" else 1)
+
+
+def make_agent(cfg: DictConfig, spec: envs.EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device):
+    return get_class(cfg.algo._target_)(**algo_kwargs(cfg.algo), spec=spec, loss=loss, seeds=seeds, device=device)
+
+
 def member_info(cfg: DictConfig, device: torch.device, members: int) -> dict:
     return {"algo": cfg.algo.name, "loss": cfg.loss.name, "env": cfg.env.name, "env_id": cfg.env.id,
             "seed": int(cfg.seed), "total_steps": int(cfg.total_steps), "device": str(device), "members": members,
@@ -203,11 +260,8 @@ def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str
     step = int(states[0]["step"]) if states else 0
 
     spec = envs.spec_of(cfg.env)
-    algo = OmegaConf.to_container(cfg.algo, resolve=True)
-    agent = get_class(algo.pop("_target_"))(**algo, spec=spec, loss=build_loss([c.loss for c in cfgs]),
-                                            seeds=seeds, device=device)
-    capacity = min(int(cfg.algo.buffer_size), 2 * int(cfg.total_steps) + 16)
-    buffer = ReplayBuffer(len(seeds), capacity, spec.obs_shape, spec.act_shape, device)
+    agent = make_agent(cfg, spec, build_loss([c.loss for c in cfgs]), seeds, device)
+    buffer = make_buffer(cfg, spec, len(seeds), device)
     recorders = [Recorder(d, member_info(c, device, len(cfgs)), agent.extra_metrics, step, OmegaConf.to_container(c.wandb),
                           wandb_group(c, overrides[i] if overrides else None), OmegaConf.to_container(c, resolve=True))
                  for i, (c, d) in enumerate(zip(cfgs, run_dirs))]

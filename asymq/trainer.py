@@ -1,10 +1,11 @@
 """The one training loop: warm-up → act → step → store → update ×UTD → log / evaluate / checkpoint.
 
 The loop runs a population of E members in lockstep (E = 1 for a plain run); each member has
-its own env, buffer rows, random streams and run directory. Step t follows CleanRL's
-``global_step``: random actions while t < learning_starts, updates while t > learning_starts,
-the policy when t % policy_frequency == 0. CSV rows are labelled with the number of env
-transitions done (t + 1).
+its own N envs (``env.num_envs``), buffer streams, random streams and run directory. Step t
+counts env transitions per member, summed over its envs, and follows CleanRL's ``global_step``:
+random actions while t < learning_starts, updates while t > learning_starts (``algo.utd`` per
+env step, fractions accumulated exactly), the policy when t % policy_frequency == 0. CSV rows
+are labelled with the transitions done after the step.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from tqdm import tqdm
 from asymq import checkpoint, envs, seeding
 from asymq.agents.base import Agent
 from asymq.buffer import ReplayBuffer
-from asymq.evaluation import Evaluator
+from asymq.evaluation import Evaluator, as_input
 from asymq.recorder import Recorder
 
 log = logging.getLogger("asymq")
@@ -95,8 +96,9 @@ class Trainer:
         self.alive = np.ones(self.E, bool)
         self.flops_recorded = "flops_per_env_step" in recorders[0].summary  # kept across resumes
         self.step, self.credit = 0, Fraction(0)
+        self.N = int(cfg.env.num_envs)
         self.evaluator = Evaluator(cfg.env, seeds, int(cfg.eval_episodes))
-        self.envs, obs = envs.make_vector(cfg.env, [seeding.derive(s, "env") for s in seeds])
+        self.envs, obs = envs.make_vector(cfg.env, [seeding.env_seed(s, "env", j) for s in seeds for j in range(self.N)])
         self.obs = obs
         buffer.start(obs)
 
@@ -121,7 +123,8 @@ class Trainer:
             self.buffer.load_member_state(e, member["buffer"])
         # The interrupted episodes cannot be continued (the simulator state is not saved): start
         # new ones, seeded from the resume step, and leave the old rows' transitions as they are.
-        obs, _ = self.envs.reset(seed=[seeding.derive(s, "resume", self.step) for s in self.seeds])
+        obs, _ = self.envs.reset(seed=[seeding.env_seed(s, "resume", self.step, j) for s in self.seeds
+                                       for j in range(self.N)])
         self.obs = obs
         self.buffer.start(obs)
 
@@ -130,7 +133,8 @@ class Trainer:
         """Train to total_steps; returns each member's final evaluation return (None if failed)."""
         cfg = self.cfg
         log_every, eval_every, ckpt_every = int(cfg.log_every), int(cfg.eval_every), int(cfg.checkpoint_every)
-        sample = lambda: self.buffer.sample(self.batch_size, self.replay_gens)  # noqa: E731
+        gamma, n_step = self.agent.gamma, self.agent.n_step
+        sample = lambda: self.buffer.sample(self.batch_size, self.replay_gens, gamma, n_step)  # noqa: E731
         interval = Interval(self.E, self.step)
         since = (time.time(), self.step)  # for the steps/s of the no-terminal log lines
         bar = tqdm(total=self.total_steps, initial=self.step, unit="step", disable=not sys.stderr.isatty(),
@@ -144,18 +148,19 @@ class Trainer:
                 self._collect(t, interval)
                 if t > self.learning_starts:
                     n = self._updates_due()
-                    count = not self.flops_recorded and n > 0 and t % self.agent.policy_frequency == 0
-                    flops: dict[str, int] | None = {} if count else None  # once, on a step with both parts
-                    interval.add_metrics(self.agent.update(sample, t, n, flops))
+                    due = not self.agent.has_actor or t % self.agent.policy_frequency == 0
+                    flops: dict[str, int] | None = {} if not self.flops_recorded and n and due else None
+                    interval.add_metrics(self.agent.update(sample, t, n, flops))  # counted once, both parts
                     if flops is not None:
                         self._record_flops(flops, n)
-                self.step = t + 1
-                bar.update(1)
-                last = self.step == self.total_steps
-                if self.step % log_every == 0 or last:
+                self.step = t + self.N
+                bar.update(self.N)
+                last = self.step >= self.total_steps
+                crossed = lambda every: self.step // every > t // every or last  # noqa: E731
+                if crossed(log_every):
                     self._log_train(interval)
                     interval = Interval(self.E, self.step)
-                if self.step % eval_every == 0 or last:
+                if crossed(eval_every):
                     ret = self._evaluate()
                     bar.set_postfix(eval_return=f"{ret:.1f}")
                     if bar.disable:  # no terminal (SLURM logs, CI): one line per evaluation instead
@@ -163,7 +168,7 @@ class Trainer:
                         log.info("step %d/%d  %.0f steps/s  ETA %.0f min  eval return %.1f", self.step,
                                  self.total_steps, rate, (self.total_steps - self.step) / rate / 60, ret)
                         since = (time.time(), self.step)
-                if self.step % ckpt_every == 0 and not last:
+                if self.step // ckpt_every > t // ckpt_every and not last:
                     self.save_checkpoint()
         except BaseException as err:
             for e in np.flatnonzero(self.alive):
@@ -188,20 +193,23 @@ class Trainer:
         raise SystemExit(128 + signals.received)
 
     def _collect(self, t: int, interval: Interval) -> None:
-        """One env step for every member: act, step, store."""
-        obs = torch.as_tensor(self.obs, dtype=torch.float32, device=self.agent.device)[:, None]
-        action = self.agent.random_action(1) if t < self.learning_starts else self.agent.act(obs, explore=True)
-        action = np.nan_to_num(action[:, 0].cpu().numpy())  # a diverged member's NaNs must not reach the env
+        """One step of every env of every member: act, step, store."""
+        agent = self.agent
+        obs = as_input(self.obs, agent.device).reshape(self.E, self.N, *self.obs.shape[1:])
+        action = agent.random_action(self.N) if t < self.learning_starts else agent.act(obs, explore=True, step=t)
+        action = action.flatten(0, 1).cpu().numpy()
+        if not agent.discrete:
+            action = np.nan_to_num(action)  # a diverged member's NaNs must not reach the env
         next_obs, reward, terminated, truncated, info = self.envs.step(action)
         done = terminated | truncated
         self.buffer.add(action, reward, terminated, envs.final_obs(next_obs, done, info), done, next_obs)
         self.obs = next_obs
-        for e, ret, length in envs.episode_stats(info):
-            interval.episodes[e].append((ret, length))
+        for i, ret, length in envs.episode_stats(info):
+            interval.episodes[i // self.N].append((ret, length))
 
     def _updates_due(self) -> int:
-        """Critic updates this env step: algo.utd, fractional ratios accumulated exactly."""
-        self.credit += self.utd
+        """Critic updates for this step's N transitions: algo.utd each, fractions accumulated exactly."""
+        self.credit += self.utd * self.N
         n = math.floor(self.credit)
         self.credit -= n
         return n
@@ -210,7 +218,7 @@ class Trainer:
         """FLOPs of one env step's training per member, counted and as the paper's Table 5 estimates
         them: G·(2·Fwd·M + N·(Fwd + 2·Bwd)) with Bwd ≈ 3·Fwd, Fwd one critic's forward pass."""
         agent = self.agent
-        fwd = agent.critic.net.flops(self.batch_size)
+        fwd = agent.critic_forward_flops(self.batch_size)
         G, M, N = float(self.utd), agent.target_critics(), agent.num_critics
         critic = counted["critic"] / self.E / n_updates * G
         policy = counted["policy"] / self.E / agent.policy_frequency

@@ -26,7 +26,7 @@ from torch import nn
 from asymq import envs, seeding
 from asymq.config import compose
 from asymq.train import resolve_device, train
-from update_time import hopper_buffer, make_agent
+from update_time import agent_for, random_buffer
 
 
 class LoopREDQ:
@@ -57,12 +57,12 @@ class LoopREDQ:
     def update(self, sample) -> None:
         for _ in range(self.G):
             b = sample()
-            obs, act, rew, nxt, term = (x[0] for x in b)
+            obs, act, rew, nxt, disc = (x[0] for x in b)
             with torch.no_grad():
                 next_a, next_logp = self.sample(nxt)
                 idx = torch.randperm(self.N)[:self.M]
                 q_next = torch.cat([self.q_targets[i](torch.cat([nxt, next_a], -1)) for i in idx], -1)
-                y = rew[:, None] + 0.99 * (1 - term[:, None]) * (q_next.min(-1, keepdim=True).values
+                y = rew[:, None] + disc[:, None] * (q_next.min(-1, keepdim=True).values
                                                                  - self.log_alpha.exp() * next_logp)
             q = torch.cat([qi(torch.cat([obs, act], -1)) for qi in self.qs], -1)
             loss = (q - y).pow(2).mean() * self.N
@@ -103,11 +103,10 @@ def timed(fn, repeats: int, device: torch.device) -> float:
 
 
 def update_time(steps: int, device: torch.device) -> None:
-    spec = envs.spec_of(compose(["env=hopper"]).env)
-    buffer = hopper_buffer(spec, device, 5000)
+    buffer, spec = random_buffer(["env=hopper"], 5000, device)
     gens = seeding.generators([0], "replay", device)
-    sample = lambda: buffer.sample(256, gens)  # noqa: E731
-    ours = make_agent("mse", spec, device, algo="redq")
+    sample = lambda: buffer.sample(256, gens, 0.99)  # noqa: E731
+    ours = agent_for(["algo=redq", "loss=mse", "env=hopper"], spec, device)
     ref = LoopREDQ(spec.obs_shape[0], spec.act_shape[0], device)
     step = iter(range(10**9))
     run = {"batched ensemble (asymq)": lambda: ours.update(sample, next(step), 20),

@@ -23,41 +23,42 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
-from hydra.utils import get_class
-from omegaconf import OmegaConf
 
 from asymq import envs, seeding
 from asymq.buffer import ReplayBuffer
 from asymq.config import compose
-from asymq.train import build_loss, resolve_device, train
+from asymq.train import build_loss, make_agent, make_buffer, resolve_device, train
 
 
-def hopper_buffer(spec: envs.EnvSpec, device: torch.device, n: int = 20_000) -> ReplayBuffer:
-    """``n`` transitions of a uniformly random policy on Hopper-v4."""
-    cfg = compose(["env=hopper"])
-    vec, obs = envs.make_vector(cfg.env, [0])
-    buffer = ReplayBuffer(1, n + 2000, spec.obs_shape, spec.act_shape, device)
+def random_buffer(overrides: list[str], n: int, device: torch.device) -> tuple[ReplayBuffer, envs.EnvSpec]:
+    """A run's replay buffer holding ``n`` transitions of uniformly random actions, and the spec."""
+    cfg = compose(overrides)
+    spec = envs.spec_of(cfg.env)
+    vec, obs = envs.make_vector(cfg.env, list(range(int(cfg.env.num_envs))))
+    buffer = make_buffer(cfg, spec, 1, device)
     buffer.start(obs)
     rng = np.random.default_rng(0)
-    for _ in range(n):
-        action = rng.uniform(spec.act_low, spec.act_high, size=(1, *spec.act_shape)).astype(np.float32)
+    for _ in range(n // int(cfg.env.num_envs)):
+        if spec.n_actions:
+            action = rng.integers(spec.n_actions, size=vec.num_envs)
+        else:
+            action = rng.uniform(spec.act_low, spec.act_high, size=(vec.num_envs, *spec.act_shape)).astype(np.float32)
         nxt, r, term, trunc, info = vec.step(action)
         done = term | trunc
         buffer.add(action, r, term, envs.final_obs(nxt, done, info), done, nxt)
     vec.close()
-    return buffer
+    return buffer, spec
 
 
-def make_agent(loss: str, spec: envs.EnvSpec, device: torch.device, algo: str = "ddpg"):
-    cfg = compose([f"algo={algo}", f"loss={loss}", "env=hopper"])
-    algo = OmegaConf.to_container(cfg.algo, resolve=True)
-    return get_class(algo.pop("_target_"))(**algo, spec=spec, loss=build_loss([cfg.loss]), seeds=[1], device=device)
+def agent_for(overrides: list[str], spec: envs.EnvSpec, device: torch.device):
+    cfg = compose(overrides)
+    return make_agent(cfg, spec, build_loss([cfg.loss]), [1], device)
 
 
-def time_updates(agent, buffer: ReplayBuffer, updates: int, first_step: int) -> float:
-    """Seconds per env step's worth of updates (critic every step, actor every 2nd)."""
+def time_updates(agent, buffer: ReplayBuffer, updates: int, first_step: int, batch_size: int = 256) -> float:
+    """Seconds per update call (for DDPG: a critic update every step, the actor every 2nd)."""
     gens = seeding.generators([0], "replay", agent.device)
-    sample = lambda: buffer.sample(256, gens)  # noqa: E731
+    sample = lambda: buffer.sample(batch_size, gens, agent.gamma, agent.n_step)  # noqa: E731
     if agent.device.type == "cuda":
         torch.cuda.synchronize()
     t0 = time.perf_counter()
@@ -69,9 +70,8 @@ def time_updates(agent, buffer: ReplayBuffer, updates: int, first_step: int) -> 
 
 
 def update_time(updates: int, device: torch.device) -> None:
-    spec = envs.spec_of(compose(["env=hopper"]).env)
-    buffer = hopper_buffer(spec, device)
-    agents = {name: make_agent(name, spec, device) for name in ("mse", "smse")}
+    buffer, spec = random_buffer(["env=hopper"], 20_000, device)
+    agents = {name: agent_for(["algo=ddpg", f"loss={name}", "env=hopper"], spec, device) for name in ("mse", "smse")}
     for agent in agents.values():  # warm-up: allocator, kernels, Adam state
         time_updates(agent, buffer, 100, 0)
     blocks = {name: [] for name in agents}

@@ -16,7 +16,8 @@ from asymq.envs import EnvSpec
 from asymq.losses import MSE
 from asymq.nets import EnsembleLinear, GaussianActor, QEnsemble
 
-SPEC = EnvSpec((3,), (2,), np.array([-2.0, -1.0], np.float32), np.array([2.0, 1.0], np.float32), 200)
+SPEC = EnvSpec((3,), np.dtype("float32"), (2,), np.array([-2.0, -1.0], np.float32), np.array([2.0, 1.0], np.float32),
+               None, 200)
 CPU = torch.device("cpu")
 
 
@@ -40,7 +41,7 @@ def batch(E=1, B=8, seed=0):
     g = torch.Generator().manual_seed(seed)
     return Batch(torch.randn(E, B, 3, generator=g), torch.rand(E, B, 2, generator=g) * 2 - 1,
                  torch.randn(E, B, generator=g), torch.randn(E, B, 3, generator=g),
-                 (torch.rand(E, B, generator=g) < 0.3).float())
+                 0.99 * (torch.rand(E, B, generator=g) >= 0.3).float())
 
 
 def test_reduce_critics_on_hand_made_values():
@@ -95,8 +96,8 @@ def test_ddpg_target_is_r_plus_gamma_target_q_of_target_action():
         next_a = a.actor_target(b.next_obs)
         q = a.critic_target(b.next_obs, next_a)
     assert y.shape == (1, 1, 8)
-    assert torch.allclose(y, b.reward[:, None] + 0.99 * (1 - b.terminated[:, None]) * q)
-    term = b.terminated[0].bool()
+    assert torch.allclose(y, b.reward[:, None] + 0.99 * b.discount[:, None] / 0.99 * q)
+    term = b.discount[0] == 0
     assert torch.allclose(y[0, 0, term], b.reward[0, term])  # terminal: no bootstrap
 
 
@@ -110,9 +111,9 @@ def test_td3_target_smooths_then_takes_the_min():
         next_a = (a.actor_target(b.next_obs) + noise).clamp(torch.tensor([-2.0, -1.0]), torch.tensor([2.0, 1.0]))
         q = a.critic_target(b.next_obs, next_a)
     assert q.shape == (1, 2, 8)
-    expected = b.reward[:, None] + 0.99 * (1 - b.terminated[:, None]) * q.min(1, keepdim=True).values
+    expected = b.reward[:, None] + 0.99 * b.discount[:, None] / 0.99 * q.min(1, keepdim=True).values
     assert torch.allclose(y, expected)
-    assert not torch.allclose(y, b.reward[:, None] + 0.99 * (1 - b.terminated[:, None]) * q[:, :1])
+    assert not torch.allclose(y, b.reward[:, None] + 0.99 * b.discount[:, None] / 0.99 * q[:, :1])
 
 
 def test_td3_actor_follows_critic_one():
@@ -135,7 +136,7 @@ def test_sac_target_has_the_entropy_term(algo, K):
         q = a.critic_target(b.next_obs, next_a)
     assert q.shape == (1, K, 8)
     soft = q.min(1, keepdim=True).values - 0.3 * log_prob[:, None]
-    assert torch.allclose(y, b.reward[:, None] + 0.99 * (1 - b.terminated[:, None]) * soft, atol=1e-6)
+    assert torch.allclose(y, b.reward[:, None] + 0.99 * b.discount[:, None] / 0.99 * soft, atol=1e-6)
 
 
 def test_update_schedule_and_frozen_critic_in_actor_step():

@@ -54,9 +54,9 @@ def test_termination_does_not_bootstrap_truncation_does():
     buffer = ReplayBuffer(1, 100, (2,), (1,), CPU)
     fill(buffer, [(3, "term"), (4, "trunc"), (2, "term")])
     assert len(buffer) == 9
-    batch = buffer.sample(500, gens(0))
+    batch = buffer.sample(500, gens(0), 0.99)
     check_transitions(batch)
-    obs, nxt, term = batch.obs.numpy()[0], batch.next_obs.numpy()[0], batch.terminated.numpy()[0]
+    obs, nxt, term = batch.obs.numpy()[0], batch.next_obs.numpy()[0], batch.discount.numpy()[0] == 0
     last = {0: 3, 1: 4, 2: 2}
     ends = np.array([nxt[i, 1] == last[int(obs[i, 0])] for i in range(len(obs))])
     kinds = np.array([int(o) for o in obs[:, 0]])
@@ -70,7 +70,7 @@ def test_termination_does_not_bootstrap_truncation_does():
 def test_sampling_is_uniform_over_transitions():
     buffer = ReplayBuffer(1, 100, (2,), (1,), CPU)
     fill(buffer, [(1, "term")] * 5 + [(5, "trunc")])  # final rows are many here: must never be drawn
-    batch = buffer.sample(20000, gens(1))
+    batch = buffer.sample(20000, gens(1), 0.99)
     check_transitions(batch)
     keys = batch.obs.numpy()[0, :, 0] * 10 + batch.obs.numpy()[0, :, 1]
     _, counts = np.unique(keys, return_counts=True)
@@ -82,7 +82,7 @@ def test_wrap_around_keeps_only_whole_recent_transitions():
     buffer = ReplayBuffer(1, 17, (2,), (1,), CPU)
     fill(buffer, [(4, "term"), (7, "trunc"), (3, "term"), (6, "term"), (5, "trunc")])
     assert len(buffer) <= 16
-    batch = buffer.sample(2000, gens(2))
+    batch = buffer.sample(2000, gens(2), 0.99)
     check_transitions(batch)
     assert batch.obs[..., 0].min() >= 2  # the oldest episodes were overwritten
     assert torch.isin(torch.tensor([4.0]), batch.obs[..., 0])  # the newest episode is there
@@ -93,7 +93,7 @@ def test_members_are_independent():
     fill(pair, [(3, "term"), (5, "trunc"), (4, "term")], members=2)
     lone = ReplayBuffer(1, 50, (2,), (1,), CPU)
     fill(lone, [(3, "term"), (5, "trunc"), (4, "term")], members=1)
-    a, b = pair.sample(64, gens(7, 8)), lone.sample(64, gens(7))
+    a, b = pair.sample(64, gens(7, 8), 0.99), lone.sample(64, gens(7), 0.99)
     for x, y in zip(a, b):
         assert torch.equal(x[:1], y)
     check_transitions(a)
@@ -105,7 +105,7 @@ def test_member_state_round_trip():
     copy = ReplayBuffer(2, 13, (2,), (1,), CPU)
     for e in range(2):
         copy.load_member_state(e, buffer.member_state(e))
-    for x, y in zip(buffer.sample(32, gens(3, 4)), copy.sample(32, gens(3, 4))):
+    for x, y in zip(buffer.sample(32, gens(3, 4), 0.99), copy.sample(32, gens(3, 4), 0.99)):
         assert torch.equal(x, y)
 
 
@@ -117,20 +117,20 @@ def test_resume_start_cuts_the_episode_without_joining():
     buffer.add(np.array([[99000.0]]), np.array([1.0]), np.array([False]), np.array([[99.0, 1.0]]),
                np.array([False]), np.array([[0.0, 0.0]]))
     assert len(buffer) == n + 1
-    check_transitions(buffer.sample(500, gens(5)))
+    check_transitions(buffer.sample(500, gens(5), 0.99))
 
 
 def test_observations_are_stored_once_humanoid_fits_2gb():
     """A 1M-step Humanoid buffer (obs 376, act 17) for one member: about 1.6 GB, no next-obs copy."""
     buffer = ReplayBuffer(1, 1_000_000, (376,), (17,), CPU)  # zero pages: allocation is lazy
-    tensors = [buffer.obs, buffer.action, buffer.reward, buffer.terminated, buffer.valid_rows]
+    tensors = [buffer.obs, buffer.action, buffer.reward, buffer.terminated, buffer.ends, buffer.valid_rows]
     total = sum(x.nbytes for x in tensors) + buffer.is_valid.nbytes
     assert total < 2.0e9
     assert buffer.obs.shape[1] == 1_000_000 and not hasattr(buffer, "next_obs")
 
 
 def test_too_small_capacity_is_refused():
-    with pytest.raises(ValueError, match="at least 3"):
+    with pytest.raises(ValueError, match="at least 3 rows per env"):
         ReplayBuffer(1, 2, (1,), (1,), CPU)
 
 
@@ -141,4 +141,4 @@ def test_member_state_holds_only_the_written_rows_of_that_member(tmp_path):
     torch.save(buffer.member_state(1), path)
     obs_bytes = 200_000 * 2 * 4
     assert path.stat().st_size < obs_bytes / 100  # a few kB: 13 rows, not 200,000
-    assert torch.load(path, weights_only=True)["obs"].shape == (int(buffer.filled[1]), 2)
+    assert torch.load(path, weights_only=True)["streams"][0]["obs"].shape == (int(buffer.filled[1]), 2)

@@ -8,21 +8,24 @@ from asymq.config import CONF_DIR, compose
 from asymq.train import ConfigError, validate
 
 ALGOS = ["ddpg", "td3", "sac_s", "sac_d", "avg", "redq"]
+DISCRETE_ALGOS = ["dqn", "double_dqn"]
 LOSSES = ["mse", "smse", "smse_star", "l1", "l2"]
 ENVS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid", "swimmer", "pendulum"]
+DISCRETE_ENVS = ["cartpole"] + [f"minatar_{g}" for g in ("asterix", "breakout", "freeway", "seaquest", "space_invaders")] \
+    + [f"atari_{g}" for g in ("breakout", "space_invaders", "seaquest", "road_runner", "beam_rider", "riverraid", "asterix")]
 TABLE2 = {  # paper Table 2: (DDPG+SMSE, SAC-S+SMSE)
     "ant": (20, 5), "walker2d": (3, 5), "hopper": (3, 5), "swimmer": (50, 10), "humanoid": (20, 5),
     "halfcheetah": (50, 50)}
 
 
 def test_group_files_are_exactly_the_documented_choices():
-    for group, names in (("algo", ALGOS), ("loss", LOSSES), ("env", ENVS)):
+    for group, names in (("algo", ALGOS + DISCRETE_ALGOS), ("loss", LOSSES), ("env", ENVS + DISCRETE_ENVS)):
         assert sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml")) == sorted(names)
 
 
-@pytest.mark.parametrize("algo, loss", itertools.product(ALGOS, LOSSES))
+@pytest.mark.parametrize("algo, loss", itertools.product(ALGOS + DISCRETE_ALGOS, LOSSES))
 def test_every_algo_loss_env_composes_and_validates(algo, loss):
-    for env in ENVS:
+    for env in DISCRETE_ENVS if algo in DISCRETE_ALGOS else ENVS:
         cfg = compose([f"algo={algo}", f"loss={loss}", f"env={env}"])
         validate(cfg)
         assert cfg.algo.name == algo and cfg.loss.name == loss and cfg.env.name == env
@@ -47,9 +50,10 @@ def test_table2_temperatures_are_the_defaults_and_the_command_line_wins(env):
 
 
 def test_step_budgets_and_versions_come_from_env_files():
-    for env in ENVS:
+    for env in ENVS + DISCRETE_ENVS:
         cfg = compose([f"env={env}"])
-        expected = {"ant": 1_500_000, "pendulum": 30_000}.get(env, 1_000_000)
+        expected = {"ant": 1_500_000, "pendulum": 30_000, "cartpole": 500_000}.get(
+            env, 5_000_000 if env.startswith("minatar") else 10_000_000 if env.startswith("atari") else 1_000_000)
         assert cfg.total_steps == expected
         assert "#" in (CONF_DIR / "env" / f"{env}.yaml").read_text().split("total_steps:")[1].split("\n")[0]
     assert compose(["env=walker2d", "env.version=v5"]).env.id == "Walker2d-v5"

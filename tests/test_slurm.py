@@ -93,7 +93,10 @@ def test_requeued_job_resumes_in_its_directory(slurm, tmp_path):
     job = summary(run)["slurm_job_id"]
     subprocess.run(["scontrol", "requeue", job], check=True)
     wait_for(lambda: summary(run)["status"] == "interrupted", 60, "the job to stop")
-    subprocess.run(["scontrol", "update", f"JobId={job}", "StartTime=now"], check=True)  # skip SLURM's requeue delay
+    state = lambda: subprocess.run(["squeue", "-h", "-j", job, "-o", "%T"], capture_output=True,  # noqa: E731
+                                   text=True).stdout.strip()
+    wait_for(lambda: state() == "PENDING", 60, "SLURM to requeue the job")
+    subprocess.run(["scontrol", "update", f"JobId={job}", "StartTime=now"], check=True)  # skip the requeue delay
     out, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, out[-3000:]
     s = summary(run)

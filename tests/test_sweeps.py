@@ -24,6 +24,8 @@ PRESETS = {
     "fig8_clip": (25, {}),
     "fig9_multiplier": (9, {}),
     "table5_ensembles": (36, {}),
+    "table3_atari": (280, {}),
+    "table4_minatar": (200, {}),
 }
 
 

@@ -53,27 +53,32 @@ class Agent(nn.Module):
     target modules), set ``self.optims`` and implement ``act``, ``td_target`` and ``policy_loss``.
     """
 
-    polyak_every_critic_step = False  # SAC: after every critic update; DDPG/TD3: with the actor
+    discrete = False                  # which action spaces the class fits (checked before building)
+    has_actor = True                  # DQN: the policy is greedy in Q, there is no actor step
+    polyak_every_critic_step = False  # SAC, DQN: after every critic update; DDPG/TD3: with the actor
     actor_steps_per_update = 1        # SAC: policy_frequency actor steps each time (CleanRL)
     extra_metrics: tuple[str, ...] = ()  # train.csv columns beyond the common ones
 
     def __init__(self, *, spec: EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device,
                  name: str, num_critics: int, target: str, policy_frequency: int, learning_starts: int,
                  buffer_size: int, batch_size: int, gamma: float, tau: float, lr: float,
-                 hidden: list[int], utd: float) -> None:
+                 hidden: list[int], utd: float, n_step: int) -> None:
         super().__init__()
         self.name, self.members, self.device = name, len(seeds), device
         self.num_critics, self.target_mode, self.policy_frequency = num_critics, target, policy_frequency
-        self.gamma, self.tau, self.lr, self.hidden = gamma, tau, lr, list(hidden)
-        self.obs_dim, self.act_dim = int(spec.obs_shape[0]), int(spec.act_shape[0])
-        self.register_buffer("act_low", torch.as_tensor(spec.act_low), persistent=False)
-        self.register_buffer("act_high", torch.as_tensor(spec.act_high), persistent=False)
-        self.register_buffer("act_scale", (self.act_high - self.act_low) / 2, persistent=False)
-        self.register_buffer("act_bias", (self.act_high + self.act_low) / 2, persistent=False)
+        self.gamma, self.tau, self.lr, self.hidden, self.n_step = gamma, tau, lr, list(hidden), n_step
+        self.obs_shape = tuple(spec.obs_shape)
+        if spec.n_actions is None:
+            self.obs_dim, self.act_dim = int(spec.obs_shape[0]), int(spec.act_shape[0])
+            self.register_buffer("act_low", torch.as_tensor(spec.act_low), persistent=False)
+            self.register_buffer("act_high", torch.as_tensor(spec.act_high), persistent=False)
+            self.register_buffer("act_scale", (self.act_high - self.act_low) / 2, persistent=False)
+            self.register_buffer("act_bias", (self.act_high + self.act_low) / 2, persistent=False)
         self.loss = loss
         self.init_gens = seeding.generators(seeds, "init")
         self.explore_gens = seeding.generators(seeds, "explore", device)
         self.update_gens = seeding.generators(seeds, "update", device)
+        self.gen_streams = {"explore": self.explore_gens, "update": self.update_gens}  # checkpointed
         # First step at which a member's critic loss was not finite (-1: none yet).
         self.register_buffer("first_bad_step", torch.full((self.members,), -1, dtype=torch.long))
         self.optims: dict[str, torch.optim.Optimizer] = {}
@@ -81,13 +86,15 @@ class Agent(nn.Module):
 
     @classmethod
     def check(cls, *, num_critics: int, target: str, policy_frequency: int, batch_size: int, gamma: float,
-              tau: float, lr: float, utd: float, learning_starts: int, buffer_size: int, **rest: object) -> None:
+              tau: float, lr: float, utd: float, learning_starts: int, buffer_size: int, n_step: int,
+              **rest: object) -> None:
         """Raise ValueError with one sentence naming the fix for invalid hyperparameters."""
         if not num_critics >= 1:
             raise ValueError(f"algo.num_critics must be >= 1 (got {num_critics}).")
         if target not in cls.valid_targets():
             raise ValueError(f"algo.target must be one of {', '.join(cls.valid_targets())} (got {target}).")
-        for key, value in dict(policy_frequency=policy_frequency, batch_size=batch_size, buffer_size=buffer_size).items():
+        for key, value in dict(policy_frequency=policy_frequency, batch_size=batch_size, buffer_size=buffer_size,
+                               n_step=n_step).items():
             if not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"algo.{key} must be a whole number >= 1 (got {value}).")
         if not (isinstance(learning_starts, int) and learning_starts >= 0):
@@ -110,8 +117,8 @@ class Agent(nn.Module):
         u = seeding.rand(self.explore_gens, (n, self.act_dim), self.device)
         return self.act_low + u * (self.act_high - self.act_low)
 
-    def act(self, obs: Tensor, explore: bool) -> Tensor:
-        """Actions [E, n, act] for observations [E, n, obs]."""
+    def act(self, obs: Tensor, explore: bool, step: int = 0) -> Tensor:
+        """Actions [E, n, *act] for observations [E, n, *obs] (``step``: env steps so far)."""
         raise NotImplementedError
 
     # --- learning ----------------------------------------------------------------------------
@@ -119,9 +126,17 @@ class Agent(nn.Module):
         """The critic target y, [E, 1, B] (or [E, K, B])."""
         raise NotImplementedError
 
+    def q_values(self, batch: Batch) -> Tensor:
+        """Q(s, a) of the batch [E, K, B]."""
+        return self.critic(batch.obs, batch.action)
+
     def policy_loss(self, obs: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
         """Policy loss per member [E] and extra metrics."""
         raise NotImplementedError
+
+    def critic_forward_flops(self, batch_size: int) -> int:
+        """FLOPs of one critic's forward pass on a batch (Table 5's Fwd)."""
+        return self.critic.net.flops(batch_size)
 
     def target_critics(self) -> int:
         """How many target critics one TD target evaluates (the paper's M in Table 5's estimate)."""
@@ -141,7 +156,7 @@ class Agent(nn.Module):
                 if self.polyak_every_critic_step:
                     self.update_targets()
         with count() as policy_flops:
-            if batch is not None and step % self.policy_frequency == 0:
+            if batch is not None and self.has_actor and step % self.policy_frequency == 0:
                 for _ in range(self.actor_steps_per_update):
                     metrics.update(self.actor_step(batch.obs))
                 if not self.polyak_every_critic_step:
@@ -153,7 +168,7 @@ class Agent(nn.Module):
     def critic_step(self, batch: Batch, step: int) -> dict[str, Tensor]:
         with torch.no_grad():
             y = self.td_target(batch)
-        q = self.critic(batch.obs, batch.action)
+        q = self.q_values(batch)
         loss, stats = self.loss(y - q)
         self.optims["critic"].zero_grad(set_to_none=True)
         loss.sum().backward()
@@ -179,11 +194,11 @@ class Agent(nn.Module):
     # --- checkpoints -------------------------------------------------------------------------
     def checkpoint_state(self) -> dict:
         return {"model": self.state_dict(), "optims": {k: o.state_dict() for k, o in self.optims.items()},
-                "gens": {"explore": seeding.get_states(self.explore_gens), "update": seeding.get_states(self.update_gens)}}
+                "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()}}
 
     def load_checkpoint_state(self, state: dict) -> None:
         self.load_state_dict(state["model"])
         for k, o in self.optims.items():
             o.load_state_dict(state["optims"][k])
-        seeding.set_states(self.explore_gens, state["gens"]["explore"])
-        seeding.set_states(self.update_gens, state["gens"]["update"])
+        for k, gens in self.gen_streams.items():
+            seeding.set_states(gens, state["gens"][k])

@@ -28,7 +28,7 @@ class DeterministicAgent(Agent):
         self.optims = {"actor": self.adam(self.actor.parameters()), "critic": self.adam(self.critic.parameters())}
 
     @torch.no_grad()
-    def act(self, obs: Tensor, explore: bool) -> Tensor:
+    def act(self, obs: Tensor, explore: bool, step: int = 0) -> Tensor:
         action = self.actor(obs)
         if explore:
             noise = seeding.randn(self.explore_gens, action.shape[1:], self.device)
@@ -42,7 +42,7 @@ class DeterministicAgent(Agent):
             noise = (noise * self.policy_noise).clamp(-self.noise_clip, self.noise_clip) * self.act_scale
             next_action = (next_action + noise).clamp(self.act_low, self.act_high)
         next_q = reduce_critics(self.critic_target(batch.next_obs, next_action), self.target_mode)
-        return batch.reward[:, None] + self.gamma * (1 - batch.terminated[:, None]) * next_q
+        return batch.reward[:, None] + batch.discount[:, None] * next_q
 
     def policy_loss(self, obs: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
         return -self.critic(obs, self.actor(obs))[:, 0].mean(-1), {}

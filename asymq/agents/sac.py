@@ -71,7 +71,7 @@ class SACAgent(Agent):
         return self.actor.sample(obs, noise)
 
     @torch.no_grad()
-    def act(self, obs: Tensor, explore: bool) -> Tensor:
+    def act(self, obs: Tensor, explore: bool, step: int = 0) -> Tensor:
         return self._sample(obs, self.explore_gens)[0] if explore else self.actor.deterministic(obs)
 
     def draw_subsets(self) -> Tensor:
@@ -86,7 +86,7 @@ class SACAgent(Agent):
         next_q = self.critic_target(batch.next_obs, next_action, subset)
         next_q = reduce_critics(next_q, "min" if subset is not None else self.target_mode)
         soft_q = next_q - self.alpha[:, None, None] * next_log_prob[:, None]
-        return batch.reward[:, None] + self.gamma * (1 - batch.terminated[:, None]) * soft_q
+        return batch.reward[:, None] + batch.discount[:, None] * soft_q
 
     def policy_loss(self, obs: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
         action, log_prob = self._sample(obs, self.update_gens)

@@ -16,4 +16,5 @@ gamma: 0.99
 tau: 0.005
 lr: 3.0e-4                # paper B.2: 3e-4 for actor and critic
 hidden: [256, 256]
-utd: 1                    # critic updates per env step
+utd: 1                   # critic updates per env step
+n_step: 1                 # n-step returns (1: plain TD)

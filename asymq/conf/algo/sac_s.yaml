@@ -18,4 +18,5 @@ gamma: 0.99
 tau: 0.005                # Polyak after every critic update (CleanRL's target_network_frequency 1)
 lr: 3.0e-4
 hidden: [256, 256]
-utd: 1
+utd: 1                    # critic updates per env step
+n_step: 1                 # n-step returns (1: plain TD)

@@ -1,0 +1,11 @@
+# MinAtar Asterix (MinAtar 1.0.15): -v0, the full six-action set, as the paper's Table 4 names it;
+# bool observations (10, 10, C), sticky actions 0.1 (MinAtar's default).
+name: minatar_asterix
+family: minatar
+actions: discrete
+num_envs: 1
+version: v0
+id: MinAtar/Asterix-${.version}
+total_steps: 5000000    # the MinAtar paper: 5M frames
+eval_epsilon: 0.005     # as for Atari (no MinAtar source gives one)
+max_episode_steps: null    # no cap (Freeway ends itself); a number adds a TimeLimit

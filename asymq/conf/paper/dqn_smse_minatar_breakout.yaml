@@ -1,0 +1,4 @@
+# @package _global_
+# Paper Table 4: best DQN+SMSE temperature on minatar_breakout.
+loss:
+  T: 20
