@@ -243,7 +243,18 @@ def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str
         validate(cfg)
     check_population(cfgs)
     run_dirs = [Path(d) for d in run_dirs]
-    locks = [lock_run_dir(d) for d in run_dirs]  # noqa: F841 (held until this function returns)
+    locks: list[TextIO] = []
+    try:
+        for d in run_dirs:
+            locks.append(lock_run_dir(d))
+        return _train_locked(cfgs, run_dirs, overrides, hydra_cfg)
+    finally:  # released even when the run raises and its traceback lives on
+        for handle in locks:
+            handle.close()
+
+
+def _train_locked(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str]] | None,
+                  hydra_cfg: DictConfig | None) -> list[float | None]:
     resume = [check_run_dir(cfg, d) for cfg, d in zip(cfgs, run_dirs)]
     if any(resume) and not all(resume):
         raise ConfigError("some members of this population have checkpoints and some do not; train them separately.")

@@ -265,3 +265,28 @@ def test_every_discrete_algo_and_loss_runs(env, algo, loss, tmp_run):
     last = pd.read_csv(tmp_run / "train.csv").iloc[-1]
     assert math.isfinite(last.critic_loss) and math.isnan(last.actor_loss)
     assert s["flops_per_env_step"]["counted_critic"] > 0
+
+
+def test_fire_reset_presses_fire_once_after_each_reset():
+    import gymnasium as gym
+
+    class Recorder(gym.Env):
+        observation_space, action_space = gym.spaces.Discrete(1), gym.spaces.Discrete(4)
+
+        def __init__(self):
+            self.actions = []
+
+        def reset(self, seed=None, options=None):
+            self.actions.append("reset")
+            return 0, {}
+
+        def step(self, action):
+            self.actions.append(int(action))
+            return 0, 0.0, False, False, {}
+
+    inner = Recorder()
+    env = envs.FireReset(inner)
+    env.reset()
+    env.step(3)
+    env.reset()
+    assert inner.actions == ["reset", 1, 3, "reset", 1]
