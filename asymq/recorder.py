@@ -19,6 +19,9 @@ TIMING_COLUMNS = ("sps", "time")  # the only columns allowed to differ between i
 TRAIN_COLUMNS = ("step", "episodes", "episode_return", "episode_length", "critic_loss", "actor_loss",
                  "q_mean", "ebr", "T", "w_min", "w_max")
 EVAL_COLUMNS = ("step", "return_mean", "return_std", "return_min", "return_max", "length_mean", "time")
+BIAS_COLUMNS = ("step", "pairs", "rollouts", "method", "q_true_mean", "q_pred_mean", "bias_mean", "bias_std",
+                "normalised_bias", "q_pred_min_mean", "bias_min_mean", "bias_min_std", "normalised_bias_min",
+                "time", "cost_s", "sim_steps")  # asymq/bias.py
 
 
 def write_json(path: Path, data: dict) -> None:
@@ -85,10 +88,11 @@ class Recorder:
     """The files of one run directory (one member)."""
 
     def __init__(self, run_dir: Path, info: dict[str, Any], extra_columns: tuple[str, ...], resume_step: int,
-                 wandb_cfg: dict[str, Any], wandb_group: str, config: dict[str, Any]) -> None:
+                 wandb_cfg: dict[str, Any], wandb_group: str, config: dict[str, Any], bias: bool = False) -> None:
         self.run_dir, self.info = Path(run_dir), info
         self.train = CsvLog(self.run_dir / "train.csv", TRAIN_COLUMNS + extra_columns + TIMING_COLUMNS, resume_step)
         self.eval = CsvLog(self.run_dir / "eval.csv", EVAL_COLUMNS, resume_step)
+        self.bias = CsvLog(self.run_dir / "bias.csv", BIAS_COLUMNS, resume_step) if bias else None
         previous = read_summary(self.run_dir) or {}
         returns = self.eval.column("return_mean")
         self.summary: dict[str, Any] = {
@@ -115,7 +119,7 @@ class Recorder:
             tags=[info["env"], info["algo"], info["loss"]], config=config, reinit="create_new",
             settings=wandb.Settings(console="off", quiet=True))
         run.define_metric("step")
-        for prefix in ("train", "eval"):
+        for prefix in ("train", "eval", "bias"):
             run.define_metric(f"{prefix}/*", step_metric="step")
         return run
 
@@ -143,6 +147,12 @@ class Recorder:
         if self.wandb is not None:
             self.wandb.log({"step": row["step"], **{f"eval/{k}": v for k, v in row.items() if k != "step"}})
 
+    def log_bias(self, row: dict[str, Any]) -> None:
+        self.bias.write(row)
+        if self.wandb is not None:
+            self.wandb.log({"step": row["step"], **{f"bias/{k}": v for k, v in row.items()
+                                                    if k not in ("step", "method")}})
+
     def checkpointed(self, step: int) -> None:
         self.summary["checkpoint_step"] = step
         self._write_summary()
@@ -150,8 +160,9 @@ class Recorder:
     def finish(self, status: str, error: str | None = None) -> None:
         self.summary.update(status=status, error=error)
         self._write_summary()
-        self.train.close()
-        self.eval.close()
+        for log in (self.train, self.eval, self.bias):
+            if log is not None:
+                log.close()
         if self.wandb is not None:
             final = self.summary["final_eval_return"]
             if final is not None and math.isfinite(final):

@@ -11,7 +11,8 @@ import torch
 from torch import Tensor
 
 # A stream's number is part of the seed derivation: append new streams, never renumber.
-STREAMS = {"init": 0, "explore": 1, "replay": 2, "update": 3, "env": 4, "eval": 5, "resume": 6, "eval_act": 7}
+STREAMS = {"init": 0, "explore": 1, "replay": 2, "update": 3, "env": 4, "eval": 5, "resume": 6, "eval_act": 7,
+           "bias": 8}
 
 
 def derive(seed: int, stream: str, *extra: int) -> int:

@@ -17,7 +17,7 @@ import torch
 from hydra.utils import get_class
 from omegaconf import DictConfig, OmegaConf
 
-from asymq import checkpoint, envs
+from asymq import bias, checkpoint, envs
 from asymq.config import CONF_DIR
 from asymq.buffer import ReplayBuffer
 from asymq.losses import CriticLoss
@@ -97,6 +97,7 @@ def validate(cfg: DictConfig) -> None:
         loss_cls.check(**loss_params(cfg.loss))
         algo_cls.check(**algo_kwargs(cfg.algo))
         envs.check(cfg.env)
+        bias.check(cfg)
     except (ValueError, ImportError) as err:
         raise ConfigError(str(err)) from None
     if not (isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1):
@@ -217,7 +218,7 @@ def wandb_group(cfg: DictConfig, overrides: list[str] | None = None) -> str:
     params = ",".join(f"{k}={v}" for k, v in loss_params(cfg.loss).items())
     name = f"{cfg.env.id}/{cfg.algo.name}/{cfg.loss.name}" + (f"({params})" if params else "")
     keys = [(o, o.split("=")[0].lstrip("+~")) for o in overrides or []]
-    extra = sorted(o for o, k in keys if k not in GROUP_IGNORED and not k.startswith(("loss.", "hydra", "wandb.")))
+    extra = sorted(o for o, k in keys if k not in GROUP_IGNORED and not k.startswith(("loss.", "hydra", "wandb.", "bias.")))
     name = ",".join([name, *extra])
     return name if len(name) <= 128 else name[:111] + "~" + hashlib.sha1(name.encode()).hexdigest()[:16]
 
@@ -274,7 +275,8 @@ def _train_locked(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[
     agent = make_agent(cfg, spec, build_loss([c.loss for c in cfgs]), seeds, device)
     buffer = make_buffer(cfg, spec, len(seeds), device)
     recorders = [Recorder(d, member_info(c, device, len(cfgs)), agent.extra_metrics, step, OmegaConf.to_container(c.wandb),
-                          wandb_group(c, overrides[i] if overrides else None), OmegaConf.to_container(c, resolve=True))
+                          wandb_group(c, overrides[i] if overrides else None), OmegaConf.to_container(c, resolve=True),
+                          bias=bool(c.bias.points))
                  for i, (c, d) in enumerate(zip(cfgs, run_dirs))]
     trainer = Trainer(cfg, agent, buffer, recorders, run_dirs, seeds)
     if states:

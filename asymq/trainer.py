@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from asymq import checkpoint, envs, seeding
 from asymq.agents.base import Agent
+from asymq.bias import BiasMeter
 from asymq.buffer import ReplayBuffer
 from asymq.evaluation import Evaluator, as_input
 from asymq.recorder import Recorder
@@ -98,6 +99,7 @@ class Trainer:
         self.step, self.credit = 0, Fraction(0)
         self.N = int(cfg.env.num_envs)
         self.evaluator = Evaluator(cfg.env, seeds, int(cfg.eval_episodes))
+        self.bias = BiasMeter(cfg, seeds) if int(cfg.bias.points) else None
         self.envs, obs = envs.make_vector(cfg.env, [seeding.env_seed(s, "env", j) for s in seeds for j in range(self.N)])
         self.obs = obs
         buffer.start(obs)
@@ -110,6 +112,8 @@ class Trainer:
         for e in np.flatnonzero(self.alive):
             member = checkpoint.member_slice(state, e)
             member["buffer"] = self.buffer.member_state(e)
+            if self.bias is not None and self.bias.reservoir is not None:
+                member["bias"] = self.bias.reservoir.member_state(e)
             checkpoint.save(self.run_dirs[e] / checkpoint.FILE, member)
             self.recorders[e].checkpointed(self.step)
 
@@ -121,6 +125,8 @@ class Trainer:
         seeding.set_states(self.replay_gens, state["replay_gens"])
         for e, member in enumerate(states):
             self.buffer.load_member_state(e, member["buffer"])
+            if self.bias is not None and self.bias.reservoir is not None:
+                self.bias.reservoir.load_member_state(e, member["bias"])
         # The interrupted episodes cannot be continued (the simulator state is not saved): start
         # new ones, seeded from the resume step, and leave the old rows' transitions as they are.
         obs, _ = self.envs.reset(seed=[seeding.env_seed(s, "resume", self.step, j) for s in self.seeds
@@ -168,6 +174,9 @@ class Trainer:
                         log.info("step %d/%d  %.0f steps/s  ETA %.0f min  eval return %.1f", self.step,
                                  self.total_steps, rate, (self.total_steps - self.step) / rate / 60, ret)
                         since = (time.time(), self.step)
+                point = self.bias.due(t, self.step) if self.bias is not None else None
+                if point:
+                    interval.started += self._measure_bias(point)  # steps/s counts training only
                 if self.step // ckpt_every > t // ckpt_every and not last:
                     self.save_checkpoint()
         except BaseException as err:
@@ -180,6 +189,8 @@ class Trainer:
             bar.close()
             self.envs.close()
             self.evaluator.close()
+            if self.bias is not None:
+                self.bias.close()
         return self._finish()
 
     def _stop_for(self, signals: StopSignals) -> None:
@@ -200,6 +211,8 @@ class Trainer:
         action = action.flatten(0, 1).cpu().numpy()
         if not agent.discrete:
             action = np.nan_to_num(action)  # a diverged member's NaNs must not reach the env
+        if self.bias is not None:
+            self.bias.observe(self.envs, self.obs, action)  # bias.source=replay keeps a sample
         next_obs, reward, terminated, truncated, info = self.envs.step(action)
         done = terminated | truncated
         self.buffer.add(action, reward, terminated, envs.final_obs(next_obs, done, info), done, next_obs)
@@ -255,6 +268,15 @@ class Trainer:
                 "return_min": float(r.min()), "return_max": float(r.max()),
                 "length_mean": float(lengths[e].mean()), "time": self.recorders[e].elapsed()})
         return float(np.nanmean(returns[members]))
+
+    def _measure_bias(self, point: int) -> float:
+        """Estimation bias of the members still alive (asymq/bias.py); returns its wall seconds."""
+        self._check_finite()
+        t0 = time.time()
+        rows = self.bias.measure(self.agent, point)
+        for e in np.flatnonzero(self.alive):
+            self.recorders[e].log_bias({"step": self.step, **rows[e], "time": self.recorders[e].elapsed()})
+        return time.time() - t0
 
     def _check_finite(self) -> None:
         """Stop members whose critic loss stopped being finite; their mates go on."""

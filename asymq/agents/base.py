@@ -121,6 +121,22 @@ class Agent(nn.Module):
         """Actions [E, n, *act] for observations [E, n, *obs] (``step``: env steps so far)."""
         raise NotImplementedError
 
+    # --- the policy and values the critic estimates (the estimation-bias measurement) -----------
+    stochastic_policy = False  # SAC: Q^π is the soft value of a sampled policy
+
+    def greedy(self, obs: Tensor) -> Tensor:
+        """The deterministic action [E, n, *act] (no noise, no random stream touched)."""
+        raise NotImplementedError
+
+    def value_policy(self, obs: Tensor, gens: list[torch.Generator]) -> tuple[Tensor, Tensor | None]:
+        """An action of the policy whose value the critic estimates, drawn from ``gens`` if it is
+        stochastic, and the entropy bonus its return adds [E, n] (SAC: −α log π; else None)."""
+        return self.greedy(obs), None
+
+    def critic_values(self, obs: Tensor, action: Tensor) -> Tensor:
+        """Q(s, a) of every critic [E, K, n]."""
+        return self.q_values(Batch(obs, action, None, None, None))
+
     # --- learning ----------------------------------------------------------------------------
     def td_target(self, batch: Batch) -> Tensor:
         """The critic target y, [E, 1, B] (or [E, K, B])."""

@@ -35,6 +35,9 @@ class DeterministicAgent(Agent):
             action = (action + noise * self.act_scale * self.exploration_noise).clamp(self.act_low, self.act_high)
         return action
 
+    def greedy(self, obs: Tensor) -> Tensor:
+        return self.actor(obs)
+
     def td_target(self, batch: Batch) -> Tensor:
         next_action = self.actor_target(batch.next_obs)
         if self.policy_noise > 0:  # TD3's target-policy smoothing, noise scaled by the action range

@@ -79,9 +79,12 @@ class DQNAgent(Agent):
         return torch.stack([torch.randint(self.n_actions, (n,), generator=g, device=self.device)
                             for g in self.explore_gens])
 
+    def greedy(self, obs: Tensor) -> Tensor:
+        return self.critic(obs)[:, 0].argmax(-1)
+
     @torch.no_grad()
     def act(self, obs: Tensor, explore: bool, step: int = 0) -> Tensor:
-        greedy = self.critic(obs)[:, 0].argmax(-1)
+        greedy = self.greedy(obs)
         eps, gens = (self.epsilon(step), self.explore_gens) if explore else (self.eval_epsilon, self.eval_gens)
         if eps == 0:
             return greedy

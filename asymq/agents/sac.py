@@ -74,6 +74,15 @@ class SACAgent(Agent):
     def act(self, obs: Tensor, explore: bool, step: int = 0) -> Tensor:
         return self._sample(obs, self.explore_gens)[0] if explore else self.actor.deterministic(obs)
 
+    stochastic_policy = True
+
+    def greedy(self, obs: Tensor) -> Tensor:
+        return self.actor.deterministic(obs)
+
+    def value_policy(self, obs: Tensor, gens: list[torch.Generator]) -> tuple[Tensor, Tensor]:
+        action, log_prob = self._sample(obs, gens)
+        return action, -self.alpha[:, None] * log_prob
+
     def draw_subsets(self) -> Tensor:
         """REDQ's target critics: M distinct indices out of N per member [E, M], each member from its
         own stream."""

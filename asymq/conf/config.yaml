@@ -19,6 +19,17 @@ checkpoint_every: 100000  # env steps between checkpoints (the buffer is in them
 log_every: 1000           # env steps per train.csv row
 threads: 1                # torch intra-op threads on CPU (2 threads on 256-wide GEMMs is slower here)
 
+bias:                     # estimation bias Q_pred − Q_true during training (paper Algorithm 2, Fig 3; asymq/bias.py)
+  points: 0               # measurements, evenly spaced over training; the paper (and sweep=fig3_bias) uses 20.
+                          # Off by default: at the settings below one Hopper point simulates up to 5M steps (README)
+  source: fresh           # fresh: explore bias.transitions steps anew | replay: sample the training transitions
+  noise: 0.1              # exploration noise of the fresh buffer, × action scale (discrete: ε)
+  transitions: 20000      # steps explored into the fresh buffer (MinAtar/Atari: steps of on-trajectory play)
+  pairs: 10000            # state-action pairs per measurement
+  horizon: 500            # Monte-Carlo returns cut after this many steps
+  rollouts: 3             # Monte-Carlo rollouts per pair (one when policy and simulator are deterministic)
+  envs: 128               # simulators stepped together (all members); ~1 MB of memory each
+
 wandb:
   mode: disabled          # disabled | offline | online (offline needs no account or network)
   project: asymq
