@@ -276,7 +276,7 @@ class BiasMeter:
         R = int(self.cfg.rollouts) if agent.stochastic_policy else 1
         H, gamma = int(self.cfg.horizon), agent.gamma
         jobs = P * R  # job j rolls out pair j // R
-        c = min(max(1, int(self.cfg.envs) // E), jobs)
+        c = min(int(self.cfg.envs), jobs)  # per member, so a member's numbers do not depend on its mates
         pool = self._envs(self.pool, c)
         returns, sim_steps = np.zeros((E, jobs)), 0
         for start in range(0, jobs, c):

@@ -4,7 +4,7 @@
 
 For each env, times ``BiasMeter.measure`` for a fresh DDPG agent on ``--pairs`` pairs at the
 paper's horizon (500 steps) with the simulators stepped one at a time (``bias.envs=1``: a policy
-call per simulator step) and together (the default ``bias.envs=128``: one batched call for all),
+call per simulator step) and together (the default ``bias.envs=64``: one batched call for all),
 and reports simulator steps per second. A Monte-Carlo return costs at most 500 steps, so the
 paper's point (10,000 pairs) costs at most 5M steps, and a run's 20 points at most 100M: the
 extrapolation below is that upper bound (a policy that falls early costs less).
@@ -42,9 +42,9 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=200)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"{'env':12s} {'one at a time':>15s} {'128 together':>14s}  {'full point (5M)':>16s}  {'20 points':>10s}")
+    print(f"{'env':12s} {'one at a time':>15s} {'64 together':>14s}  {'full point (5M)':>16s}  {'20 points':>10s}")
     for env in args.envs:
-        one, together = rate(env, args.pairs, 1), rate(env, args.pairs, 128)
+        one, together = rate(env, args.pairs, 1), rate(env, args.pairs, 64)
         point = 10_000 * 500 / together
         print(f"{env:12s} {one:11.0f} st/s {together:10.0f} st/s  {point / 60:12.0f} min  {20 * point / 3600:8.1f} h")
 

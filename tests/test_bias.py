@@ -186,3 +186,22 @@ def test_replay_source_keeps_its_sample_across_a_resume(tmp_run, monkeypatch):
 def test_bad_bias_settings_fail_with_the_fix(override, words):
     with pytest.raises(ConfigError, match=words):
         validate(short_cfg(override))
+
+
+def test_a_population_member_measures_what_its_lone_run_does(tmp_path):
+    """Each member explores, samples and rolls out from its own streams and simulators: its
+    bias.csv equals its lone run's (SAC: sampled rollouts)."""
+    cfgs = [short_cfg("algo=sac_s", f"seed={s}", f"loss.T={T}", *BIAS) for s, T in ((1, 3.0), (2, 20.0))]
+    train(cfgs, [tmp_path / "p0", tmp_path / "p1"])
+    train([cfgs[1]], [tmp_path / "lone"])
+    drop = ["time", "cost_s"]
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "p1" / "bias.csv").drop(columns=drop),
+                                  pd.read_csv(tmp_path / "lone" / "bias.csv").drop(columns=drop))
+
+
+def test_dqn_on_cartpole_restores_the_classic_state(tmp_path):
+    cfg = compose(["algo=dqn", "env=cartpole", "total_steps=600", "algo.learning_starts=200", "eval_every=600",
+                   "eval_episodes=1", "checkpoint_every=100000", *BIAS])
+    train([cfg], [tmp_path / "run"])
+    df = pd.read_csv(tmp_path / "run" / "bias.csv")
+    assert (df.method == "restore").all() and (df.rollouts == 1).all() and (df.q_true_mean > 0).all()

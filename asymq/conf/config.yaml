@@ -28,7 +28,7 @@ bias:                     # estimation bias Q_pred − Q_true during training (p
   pairs: 10000            # state-action pairs per measurement
   horizon: 500            # Monte-Carlo returns cut after this many steps
   rollouts: 3             # Monte-Carlo rollouts per pair (one when policy and simulator are deterministic)
-  envs: 128               # simulators stepped together (all members); ~1 MB of memory each
+  envs: 64                # simulators per member stepped together; ~1 MB of memory each
 
 wandb:
   mode: disabled          # disabled | offline | online (offline needs no account or network)
