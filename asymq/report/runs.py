@@ -1,0 +1,166 @@
+"""Run directories → pandas frames: one row per run, plus its eval/train/bias CSVs in long form.
+
+A run directory is a folder holding ``.hydra/config.yaml`` (found recursively under the paths
+given). Seeds are grouped by everything in the config except the seed and run-time keys; the
+method label is algo + loss + the loss parameters that tell its groups apart (``ddpg+smse(T=3)``).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from omegaconf import OmegaConf
+
+RUNTIME_KEYS = ("seed", "device", "threads", "wandb", "checkpoint_every", "log_every", "hydra",
+                "bias")  # bias.*: how estimation bias is measured, not how the agent trains
+DISCRETE_FAMILIES = ("minatar", "atari")
+T_LOSSES = ("smse", "l1", "l2")  # losses whose T is always part of the label
+
+
+@dataclass
+class Runs:
+    """Everything the report reads. ``runs`` has one row per run directory (all of them);
+    ``ok`` marks those that finished with at least one evaluation: only they enter the numbers."""
+
+    runs: pd.DataFrame
+    evals: pd.DataFrame
+    trains: pd.DataFrame
+    biases: pd.DataFrame
+
+    @property
+    def ok(self) -> pd.DataFrame:
+        return self.runs[self.runs.included]
+
+    @property
+    def excluded(self) -> pd.DataFrame:
+        return self.runs[~self.runs.included]
+
+
+class ReportInputError(ValueError):
+    """Bad paths or no run directories; the message names the fix."""
+
+
+def find_run_dirs(paths: list[Path]) -> list[Path]:
+    """Every folder under ``paths`` (or a path itself) that holds ``.hydra/config.yaml``."""
+    missing = [str(p) for p in paths if not p.exists()]
+    if missing:
+        raise ReportInputError(f"{', '.join(missing)} does not exist; pass run or sweep directories made by "
+                               "`python -m asymq`.")
+    found = sorted({c.parent.parent for p in paths for c in p.glob("**/.hydra/config.yaml")}
+                   | {p for p in paths if (p / ".hydra" / "config.yaml").exists()})
+    if not found:
+        raise ReportInputError(f"no run directories (a folder with .hydra/config.yaml and summary.json) under "
+                               f"{', '.join(map(str, paths))}; pass the run or sweep directory that "
+                               "`python -m asymq` wrote.")
+    return found
+
+
+def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = tuple(v) if isinstance(v, list) else v
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float) and v.is_integer():
+        return str(int(v))
+    return "none" if v is None else str(v)
+
+
+def _read_csv(path: Path, run: int) -> pd.DataFrame:
+    if not path.exists() or path.stat().st_size == 0:
+        return pd.DataFrame()
+    return pd.read_csv(path).assign(run=run)
+
+
+def _varying(configs: list[dict[str, Any]], keys: list[str]) -> list[str]:
+    return [k for k in keys if len({repr(c.get(k)) for c in configs}) > 1]
+
+
+def _labels(rows: list[dict[str, Any]], configs: list[dict[str, Any]]) -> None:
+    """Set ``method`` (algo+loss(params)) and ``family`` (the same without T) on every row."""
+    by_base: dict[str, list[int]] = {}
+    for i, r in enumerate(rows):
+        by_base.setdefault(f"{r['algo']}+{r['loss']}", []).append(i)
+    for base, idx in by_base.items():
+        cfgs = [configs[i] for i in idx]
+        loss_keys = sorted({k for c in cfgs for k in c if k.startswith("loss.") and k not in ("loss._target_", "loss.name")})
+        shown = [k for k in _varying(cfgs, loss_keys) if k != "loss.T"]
+        other = sorted({k for c in cfgs for k in c if not k.startswith(("loss.", "env."))})
+        by_env: dict[str, list[int]] = {}
+        for i in idx:
+            by_env.setdefault(rows[i]["env"], []).append(i)
+        for env_idx in by_env.values():
+            extra = _varying([configs[i] for i in env_idx], other)
+            for i in env_idx:
+                c = configs[i]
+                params = ",".join(f"{k[5:]}={_fmt(c.get(k))}" for k in shown)
+                tail = f" [{','.join(f'{k}={_fmt(c.get(k))}' for k in extra)}]" if extra else ""
+                family = f"{base}({params})" if params else base
+                with_t = rows[i]["loss"] in T_LOSSES or "loss.T" in _varying(cfgs, ["loss.T"])
+                t_part = f"T={_fmt(c.get('loss.T'))}" if with_t and "loss.T" in c else ""
+                inner = ",".join(p for p in (t_part, params) if p)
+                rows[i]["family"] = family + tail
+                rows[i]["method"] = (f"{base}({inner})" if inner else base) + tail
+
+
+def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    cfg = OmegaConf.to_container(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), resolve=False)
+    flat = {k: v for k, v in flatten(cfg).items() if k.split(".")[0] not in RUNTIME_KEYS}
+    summary_path = run_dir / "summary.json"
+    s = json.loads(summary_path.read_text()) if summary_path.exists() else {"status": "no summary.json"}
+    flops = s.get("flops_per_env_step") or {}
+    T = cfg.get("loss", {}).get("T")
+    row = {"run": i, "run_dir": str(run_dir), "status": s.get("status"), "error": s.get("error"),
+           "step": s.get("step"), "total_steps": cfg.get("total_steps"), "seed": cfg.get("seed"),
+           "algo": cfg["algo"]["name"], "loss": cfg["loss"]["name"], "env": cfg["env"]["name"],
+           "env_id": cfg["env"].get("id", cfg["env"]["name"]), "env_family": cfg["env"].get("family", ""),
+           "T": float(T) if isinstance(T, (int, float)) else math.nan,
+           "clip": _fmt(cfg["loss"]["clip"]) if "clip" in cfg["loss"] else "", "wall_time_s": s.get("wall_time_s"),
+           "flops_estimate": flops.get("paper_estimate"), "flops_counted": flops.get("counted_total"),
+           "group": json.dumps(flat, sort_keys=True, default=str)}
+    return row, flat
+
+
+def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
+    frames = [f for f in frames if len(f)]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
+
+
+def load(paths: list[Path]) -> Runs:
+    """Read every run directory under ``paths``."""
+    dirs = find_run_dirs([Path(p) for p in paths])
+    rows, configs, evals, trains, biases = [], [], [], [], []
+    for i, d in enumerate(dirs):
+        row, flat = _load_one(d, i)
+        rows.append(row)
+        configs.append(flat)
+        evals.append(_read_csv(d / "eval.csv", i))
+        trains.append(_read_csv(d / "train.csv", i))
+        biases.append(_read_csv(d / "bias.csv", i).rename(columns={"method": "bias_method"}))
+    _labels(rows, configs)
+    runs = pd.DataFrame(rows)
+    ev = _concat(evals, ["run", "step", "return_mean", "time"])
+    last = ev.sort_values("step").groupby("run").last() if len(ev) else pd.DataFrame(columns=["return_mean", "step"])
+    runs["final_return"] = runs.run.map(last["return_mean"]).astype(float)
+    runs["included"] = (runs.status == "finished") & runs.final_return.notna()
+    runs["why_excluded"] = [
+        "" if inc else (f"status {st}" + (f": {err}" if err else "") if st != "finished" else "no evaluation in eval.csv")
+        for inc, st, err in zip(runs.included, runs.status, runs.error)]
+    runs["discrete"] = runs.env_family.isin(DISCRETE_FAMILIES)
+    return Runs(runs, ev, _concat(trains, ["run", "step"]), _concat(biases, ["run", "step"]))
+
+
+def with_labels(df: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """Long CSV rows of the included runs, joined with their run's labels (its config T as loss_T)."""
+    keep = runs[runs.included][["run", "env", "env_id", "method", "family", "algo", "loss", "T", "clip", "seed",
+                                "discrete", "group"]].rename(columns={"T": "loss_T"})
+    return df.merge(keep, on="run") if len(df) else df.assign(**{c: [] for c in keep.columns if c != "run"})

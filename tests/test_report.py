@@ -1,0 +1,250 @@
+"""The report: run directories → tables and figures (``python -m asymq.report``), and Fig 2's toy.
+
+Run directories come from two short real runs (DDPG+SMSE* on Pendulum, a population of two
+seeds) and synthetic ones with known final returns, written in the recorder's formats: the
+tables must show the hand-computed means and sample stds, the IQM and its CI rliable's numbers,
+and failed or unfinished runs must be listed and left out of every number.
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from asymq.report import toy
+from asymq.report.build import main, write_report
+from asymq.report.figures import bias_curves
+from asymq.report.iqm import iqm_ci
+from asymq.report.runs import load
+from asymq.report.tables import final_stats, iqm_stats
+from asymq.train import train
+
+from conftest import short_cfg
+
+ROOT = Path(__file__).resolve().parents[1]
+EVAL_STEPS = (1000, 2000, 3000)
+HOPPER_MSE = [100.0, 200.0, 300.0, 400.0, 1000.0]       # IQM 300
+HOPPER_SMSE = {3.0: [3000.0, 3300.0, 3600.0], 5.0: [2000.0, 2500.0, 2600.0]}
+ANT = {("ddpg", "smse", 3.0): [1000.0, 1100.0], ("ddpg", "smse", 5.0): [1500.0, 1700.0],
+       ("ddpg", "mse", None): [1200.0, 1300.0], ("td3", "mse", None): [1600.0, 1650.0]}
+BREAKOUT = {("dqn", "mse", None): [10.0, 12.0], ("double_dqn", "mse", None): [9.0, 11.0],
+            ("dqn", "smse", 1.0): [15.0, 17.0], ("dqn", "smse", 10.0): [13.0, 13.0]}
+# rliable 1.2.0 (arch 7.2.0, pandas 2.3.3): np.random.seed(0); get_interval_estimates(
+# {"a": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=2000) → point, [low, high]
+RLIABLE = {"a": (np.array(HOPPER_MSE)[:, None], 300.0, [133.33333333333334, 800.0]),
+           "b": (np.arange(12, dtype=float).reshape(4, 3) ** 1.5, 13.370184490387716, [5.735300740704061, 23.026614882369643])}
+
+
+def write_run(d: Path, *, algo: str, loss: str, env: str, seed: int, final: float, T: float | None = None,
+              clip: float | None = 2.0, family: str = "mujoco", env_id: str = "", status: str = "finished",
+              error: str | None = None, bias: tuple[float, float] | None = None) -> Path:
+    """A run directory in the recorder's formats whose evaluations end at ``final`` (the best,
+    final + 50, comes one evaluation before; 1 hour of wall-clock per 1000 steps)."""
+    (d / ".hydra").mkdir(parents=True)
+    loss_cfg = {"name": loss, **({"T": T} if T is not None else {}), **({"clip": clip} if loss != "mse" else {})}
+    cfg = {"seed": seed, "device": "cpu", "total_steps": 3000, "eval_every": 1000, "threads": 1,
+           "algo": {"name": algo, "batch_size": 256}, "loss": loss_cfg,
+           "env": {"name": env, "id": env_id or env, "family": family}}
+    OmegaConf.save(OmegaConf.create(cfg), d / ".hydra" / "config.yaml")
+    returns = [final - 100, final + 50, final]
+    pd.DataFrame({"step": EVAL_STEPS, "return_mean": returns, "return_std": 0.0, "return_min": returns,
+                  "return_max": returns, "length_mean": 1000.0, "time": [3600.0 * s / 1000 for s in EVAL_STEPS]}
+                 ).to_csv(d / "eval.csv", index=False)
+    pd.DataFrame({"step": EVAL_STEPS, "episodes": 1, "episode_return": returns, "ebr": [0.90 + 0.01 * seed] * 3,
+                  "T": [T if T is not None else math.inf] * 3, "sps": 100.0, "time": 1.0}).to_csv(d / "train.csv", index=False)
+    if bias is not None:
+        pd.DataFrame({"step": EVAL_STEPS, "method": "restore", "bias_mean": bias[0], "bias_std": bias[1],
+                      "normalised_bias": bias[0] / 100}).to_csv(d / "bias.csv", index=False)
+    summary = {"status": status, "error": error, "step": 3000 if status == "finished" else 2000, "total_steps": 3000,
+               "final_eval_return": final, "wall_time_s": 3 * 3600.0,
+               "flops_per_env_step": {"counted_total": 2e8, "paper_estimate": 3e8}}
+    (d / "summary.json").write_text(json.dumps(summary))
+    return d
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("synthetic")
+    for seed, f in enumerate(HOPPER_MSE, 1):
+        write_run(root / f"hopper/mse_{seed}", algo="ddpg", loss="mse", env="hopper", env_id="Hopper-v4", seed=seed,
+                  final=f, bias=(20.0 + seed, 4.0))
+    for T, finals in HOPPER_SMSE.items():
+        for seed, f in enumerate(finals, 1):
+            write_run(root / f"hopper/smse_T{T}_{seed}", algo="ddpg", loss="smse", T=T, env="hopper", env_id="Hopper-v4",
+                      seed=seed, final=f, bias=(-2.0 * seed, 3.0))
+    write_run(root / "hopper/smse_failed", algo="ddpg", loss="smse", T=3.0, env="hopper", env_id="Hopper-v4", seed=4,
+              final=99999.0, status="failed", error="critic loss is nan at step 2000")
+    write_run(root / "hopper/smse_running", algo="ddpg", loss="smse", T=3.0, env="hopper", env_id="Hopper-v4", seed=5,
+              final=88888.0, status="running")
+    for (algo, loss, T), finals in ANT.items():
+        for seed, f in enumerate(finals, 1):
+            write_run(root / f"ant/{algo}_{loss}_{T}_{seed}", algo=algo, loss=loss, T=T, env="ant", env_id="Ant-v4",
+                      seed=seed, final=f)
+    for clip, finals in ((2.0, [4000.0, 4100.0]), (None, [3000.0, 2000.0])):
+        for seed, f in enumerate(finals, 1):
+            write_run(root / f"walker/clip{clip}_{seed}", algo="ddpg", loss="smse", T=3.0, clip=clip, env="walker2d",
+                      env_id="Walker2d-v4", seed=seed, final=f)
+    for (algo, loss, T), finals in BREAKOUT.items():
+        for seed, f in enumerate(finals, 1):
+            write_run(root / f"breakout/{algo}_{loss}_{T}_{seed}", algo=algo, loss=loss, T=T, env="minatar_breakout",
+                      env_id="MinAtar/Breakout-v0", family="minatar", seed=seed, final=f)
+    return root
+
+
+@pytest.fixture(scope="module")
+def real(tmp_path_factory) -> Path:
+    """Two seeds of DDPG+SMSE* on Pendulum, 300 steps, trained as one population."""
+    root = tmp_path_factory.mktemp("real")
+    cfgs = [short_cfg("loss=smse_star", f"seed={s}", "total_steps=300", "eval_every=150", "eval_episodes=1")
+            for s in (1, 2)]
+    train(cfgs, [root / "s1", root / "s2"])
+    return root
+
+
+@pytest.fixture(scope="module")
+def report(synthetic, real, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    pd.DataFrame({"method": ["DDPG", "DDPG+SMSE"], "ms": [5.0, 5.1], "ms_low": [4.9, 5.0], "ms_high": [5.2, 5.3]}
+                 ).to_csv(out / "times.csv", index=False)
+    assert main([str(synthetic), str(real), "--out", str(out), "--update-time", str(out / "times.csv")]) == 0
+    return out
+
+
+def test_labels_group_seeds_by_everything_but_the_seed(synthetic):
+    runs = load([synthetic]).runs
+    hop = runs[runs.env == "hopper"]
+    assert set(hop.method) == {"ddpg+mse", "ddpg+smse(T=3,clip=2)", "ddpg+smse(T=5,clip=2)"}
+    assert set(hop[hop.loss == "smse"].family) == {"ddpg+smse(clip=2)"}  # clip varies (Walker2d), so it is shown
+    assert hop[hop.method == "ddpg+mse"].group.nunique() == 1  # five seeds, one group
+    assert set(runs[runs.env == "minatar_breakout"].method) == {"dqn+mse", "double_dqn+mse", "dqn+smse(T=1)",
+                                                                 "dqn+smse(T=10)"}  # no clip: one clip among dqn+smse
+
+
+def test_final_return_is_the_last_evaluation_mean_and_sample_std(synthetic):
+    stats = final_stats(load([synthetic])).set_index(["env", "method"])
+    cases = {("hopper", "ddpg+mse"): HOPPER_MSE, ("hopper", "ddpg+smse(T=3,clip=2)"): HOPPER_SMSE[3.0],
+             ("ant", "td3+mse"): ANT[("td3", "mse", None)], ("minatar_breakout", "dqn+smse(T=1)"): [15.0, 17.0]}
+    for key, finals in cases.items():
+        row = stats.loc[key]
+        assert row.n == len(finals)
+        assert row["mean"] == pytest.approx(np.mean(finals), rel=1e-12)
+        assert row["std"] == pytest.approx(np.std(finals, ddof=1), rel=1e-12)
+    assert stats.loc[("hopper", "ddpg+smse(T=3,clip=2)")].n == 3  # the failed and the running seed are out
+
+
+def test_tables_show_the_numbers_best_per_env_in_bold(report):
+    t1 = (report / "table1_final_return.md").read_text()
+    hopper = next(line for line in t1.splitlines() if line.startswith("| Hopper-v4"))
+    assert f"{np.mean(HOPPER_MSE):.0f} ± {np.std(HOPPER_MSE, ddof=1):.0f}" in hopper  # 400 ± 354
+    assert "**3300 ± 300 (T=3)**" in hopper  # best T of the SMSE family, in bold
+    ant = next(line for line in t1.splitlines() if line.startswith("| Ant-v4"))
+    assert "**1625 ± 35**" in ant and "1600 ± 141 (T=5)" in ant
+    assert "99999" not in t1 and "88888" not in t1
+    assert r"\textbf{3300 $\pm$ 300 (T=3)}" in (report / "table1_final_return.tex").read_text()
+    t2 = (report / "table2_best_temperature.md").read_text()
+    assert "| Hopper-v4 | 3 (3300 ± 300; T ∈ {3, 5}) |" in t2 and "| Ant-v4 | 5 (1600 ± 141; T ∈ {3, 5}) |" in t2
+    t34 = (report / "table34_discrete.md").read_text()
+    assert "| MinAtar/Breakout-v0 | 1 | 10.00 ± 1.41 | 11.00 ± 1.41 | **16.00 ± 1.41** |" in t34
+    assert "Breakout" not in t1  # discrete games have their own table
+
+
+def test_table5_best_mean_return_steps_hours_and_flops(report):
+    t5 = (report / "table5_compute.md").read_text()
+    row = next(line for line in t5.splitlines() if "| Hopper-v4 | ddpg+smse(T=3,clip=2) |" in line)
+    # mean curve peaks at the middle evaluation (final + 50), 2000 steps = 2 hours; 3e8 FLOPs × 3000 steps
+    assert f"| {np.mean(HOPPER_SMSE[3.0]) + 50:.0f} ± 300 | 2,000 | 2 | 3 | 9e+11 | 6e+11 |" in row
+
+
+def test_iqm_and_ci_equal_rliable(synthetic):
+    for scores, point, (low, high) in RLIABLE.values():
+        assert iqm_ci(scores, reps=2000, seed=0) == pytest.approx((point, low, high), rel=1e-12)
+    row = iqm_stats(load([synthetic]), reps=2000, seed=0).set_index(["env_id", "method"]).loc[("Hopper-v4", "ddpg+mse")]
+    assert (row.iqm, row.ci_low, row.ci_high) == pytest.approx((300.0, *RLIABLE["a"][2]), rel=1e-12)
+
+
+def test_iqm_and_ci_equal_rliable_run_live():
+    x = np.random.default_rng(1).normal(size=(6, 4))
+    np.random.seed(3)
+    try:
+        from rliable import library, metrics
+        point, ci = library.get_interval_estimates({"x": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=500)
+    except Exception as err:  # rliable 1.2.0 needs arch < 8, and arch 7 does not import under pandas 3
+        pytest.skip(f"rliable does not run here ({type(err).__name__}: {str(err).splitlines()[0]}); "
+                    "test_iqm_and_ci_equal_rliable checks against numbers it computed")
+    assert iqm_ci(x, reps=500, seed=3) == pytest.approx((point["x"][0], *ci["x"].ravel()), rel=1e-12)
+
+
+def test_pooled_bias_over_seeds(synthetic):
+    b = bias_curves(load([synthetic])).set_index(["method", "step"])
+    row = b.loc[("ddpg+mse", 3000)]
+    means = 20.0 + np.arange(1, 6)
+    assert row.bias == pytest.approx(means.mean())
+    assert row["std"] == pytest.approx(math.sqrt(16 + means.var()))  # within-seed 4² + spread of the seed means
+
+
+def test_every_figure_is_written_and_failed_runs_are_listed(report):
+    figs = report / "figures"
+    expected = ["curves_Hopper-v4", "curves_Ant-v4", "curves_MinAtar_Breakout-v0", "curves_Pendulum-v1",
+                "ebr_Hopper-v4", "ebr_Pendulum-v1", "smse_star_T_Pendulum-v1", "bias_Hopper-v4",
+                "return_vs_T_Hopper-v4", "return_vs_T_MinAtar_Breakout-v0", "clip_Walker2d-v4_ddpg_smse_T_3"]
+    for name in expected:
+        assert (figs / f"{name}.png").stat().st_size > 5000, name
+    assert (figs / "fig10_update_time.png").stat().st_size > 5000
+    text = (report / "report.md").read_text()
+    assert all(f"figures/{name}.png" in text for name in expected)
+    excluded = (report / "runs_not_included.md").read_text()
+    assert "smse_failed" in excluded and "status failed: critic loss is nan at step 2000" in excluded
+    assert "smse_running" in excluded and "status running" in excluded
+    assert "Runs not included" in text and "99999" not in text.replace("smse_failed", "")
+    assert "finished and evaluated (in the numbers), 2 not included" in text
+
+
+def test_a_finished_run_shows_in_the_report_with_its_real_numbers(real, tmp_path):
+    write_report([real], tmp_path / "rep")
+    finals = [json.loads((real / s / "summary.json").read_text())["final_eval_return"] for s in ("s1", "s2")]
+    t1 = (tmp_path / "rep" / "table1_final_return.md").read_text()
+    assert f"{np.mean(finals):.0f} ± {np.std(finals, ddof=1):.0f}" in t1
+    assert "- estimation bias (Figs 3, 12): no finished run has a bias.csv" in (tmp_path / "rep" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("entry", [["-m", "asymq.report"], [str(ROOT / "scripts" / "report.py")]])
+def test_bad_input_names_the_fix_and_writes_nothing(entry, tmp_path):
+    (tmp_path / "empty").mkdir()
+    for path, words in ((tmp_path / "nowhere", "does not exist"), (tmp_path / "empty", "no run directories")):
+        r = subprocess.run([sys.executable, *entry, str(path), "--out", str(tmp_path / "out")], capture_output=True,
+                           text=True, timeout=120)
+        assert r.returncode == 2 and words in r.stderr and "python -m asymq" in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
+def test_toy_gradient_is_eq15_and_mse_is_the_limit():
+    d = np.linspace(-3, 3, 61)
+    for T in (0.5, 2.0, -3.0):
+        h = 1e-6
+        numeric = (toy.landscape(d + h, T) - toy.landscape(d - h, T)) / (2 * h)
+        assert np.allclose(numeric, d * np.exp(-d / T), rtol=1e-5, atol=1e-6)  # Eq 15
+        assert np.allclose(toy.gradient(d, T), d * np.exp(-d / T))
+    assert np.allclose(toy.landscape(d, 1e4), d ** 2 / 2, rtol=1e-3)  # T → ∞ is MSE (δ²/2)
+    assert toy.landscape(np.array([-1.0]), 1.0)[0] > toy.landscape(np.array([1.0]), 1.0)[0]  # over-estimation costs more
+
+
+def test_toy_negative_td_errors_shrink_faster_the_smaller_positive_T(tmp_path):
+    d0 = toy.initial_td(256)
+    assert (d0 < 0).all()
+    lr = 0.05
+    one = {T: toy.simulate(d0, T, 1, lr)[1] for T in (-2.0, 1.0, 2.0, 5.0, math.inf)}
+    assert np.allclose(one[math.inf], d0 * (1 - lr))  # MSE: every error shrinks by the same factor
+    assert (np.abs(one[1.0]) < np.abs(one[2.0])).all() and (np.abs(one[2.0]) < np.abs(one[5.0])).all()
+    assert (np.abs(one[5.0]) < np.abs(one[math.inf])).all() and (np.abs(one[-2.0]) > np.abs(one[math.inf])).all()
+    summary = toy.run(tmp_path, [0.5, 1.0, 5.0, math.inf], steps=10, lr=0.1).set_index("T")
+    assert summary["mean"].is_monotonic_decreasing  # after 10 steps: smaller T, less over-estimation left
+    assert summary.share_nonnegative[0.5] > 0 and summary.share_nonnegative[math.inf] == 0  # small T overshoots past 0
+    for name in ("fig2a_landscape", "fig2bc_trajectories", "fig2d_final_histograms"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 5000
