@@ -39,10 +39,10 @@ import torch
 from omegaconf import DictConfig
 
 from asymq import envs, seeding
+from asymq.envs import get_state, restorable, set_state
 from asymq.agents.base import Agent
 from asymq.evaluation import as_input
 
-RESTORABLE = ("mujoco", "classic")
 SOURCES = ("fresh", "replay")
 PLAY_ENVS = 8          # envs per member for exploration and on-trajectory play
 CRITIC_CHUNK = 2048    # pairs per critic forward pass
@@ -61,28 +61,6 @@ def check(cfg: DictConfig) -> None:
         raise ValueError(f"bias.noise must be a number >= 0 (got {b.noise}).")
     if b.points > int(cfg.total_steps) // int(cfg.env.num_envs):
         raise ValueError(f"bias.points ({b.points}) exceeds the run's steps; lower bias.points.")
-
-
-def restorable(family: str) -> bool:
-    return family in RESTORABLE
-
-
-def get_state(env: gym.Env) -> np.ndarray:
-    """The simulator state: MuJoCo's qpos and qvel, or a classic-control env's ``state``."""
-    u = env.unwrapped
-    if hasattr(u, "data") and hasattr(u, "set_state"):
-        return np.concatenate([u.data.qpos, u.data.qvel])
-    return np.array(u.state, dtype=np.float64)
-
-
-def set_state(env: gym.Env, state: np.ndarray) -> None:
-    u = env.unwrapped
-    if hasattr(u, "data") and hasattr(u, "set_state"):
-        u.set_state(state[:u.model.nq], state[u.model.nq:])
-    else:
-        u.state = state.copy()
-        if hasattr(u, "steps_beyond_terminated"):  # CartPole's "stepped after the end" guard
-            u.steps_beyond_terminated = None
 
 
 def returns_to_go(reward: np.ndarray, end: np.ndarray, gamma: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
@@ -249,23 +227,35 @@ class BiasMeter:
         take = lambda x: np.stack([x[e, pick[e]] for e in range(self.E)])  # noqa: E731
         return Pairs(take(pool.obs), take(pool.action), take(pool.state)), sim_steps
 
+    def _play(self, rngs: list[np.random.Generator]) -> tuple[list[list[gym.Env]], np.ndarray]:
+        """The play envs (``PLAY_ENVS`` per member), reset from the measurement's seeds, and their observations."""
+        n = min(PLAY_ENVS, int(self.cfg.transitions))
+        play = [row[:n] for row in self._envs(self.play, n)]
+        return play, np.stack([[env.reset(seed=int(rngs[e].integers(2**32)))[0] for env in play[e]]
+                               for e in range(self.E)])
+
+    def _step(self, play: list[list[gym.Env]], obs: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One step of every play env, in place on ``obs`` (an episode that ends starts anew):
+        rewards and episode ends [E, n]."""
+        reward, end = np.zeros(obs.shape[:2]), np.zeros(obs.shape[:2], bool)
+        for e, row in enumerate(play):
+            for i, env in enumerate(row):
+                o, reward[e, i], terminated, truncated, _ = env.step(action[e, i])
+                end[e, i] = terminated or truncated
+                obs[e, i] = env.reset()[0] if end[e, i] else o
+        return reward, end
+
     def _explore(self, agent: Agent, rngs: list[np.random.Generator], gens: list[torch.Generator]) -> Pairs:
         """``bias.transitions`` steps of the noisy policy per member, with the simulator states."""
-        T = int(self.cfg.transitions)
-        n = min(PLAY_ENVS, T)
-        play = self._envs(self.play, n)
-        obs = np.stack([[env.reset(seed=int(rngs[e].integers(2**32)))[0] for env in play[e][:n]]
-                        for e in range(self.E)])
+        play, obs = self._play(rngs)
         rec_obs, rec_act, rec_state = [], [], []
-        for _ in range(math.ceil(T / n)):
-            rec_state.append(np.stack([[get_state(env) for env in play[e][:n]] for e in range(self.E)]))
+        for _ in range(math.ceil(int(self.cfg.transitions) / obs.shape[1])):
+            rec_state.append(np.stack([[get_state(env) for env in row] for row in play]))
             action = self._action(agent, obs, gens, float(self.cfg.noise))
             rec_obs.append(obs.copy())
             rec_act.append(action)
-            for e in range(self.E):
-                for i, env in enumerate(play[e][:n]):
-                    o, _, terminated, truncated, _ = env.step(action[e, i])
-                    obs[e, i] = env.reset()[0] if terminated or truncated else o
+            self._step(play, obs, action)
+        T = int(self.cfg.transitions)
         flat = lambda x: np.stack(x, 1).reshape(self.E, -1, *x[0].shape[2:])[:, :T]  # noqa: E731
         return Pairs(flat(rec_obs), flat(rec_act), flat(rec_state))
 
@@ -308,34 +298,27 @@ class BiasMeter:
     def _on_trajectory(self, agent: Agent, rngs: list[np.random.Generator],
                        gens: list[torch.Generator]) -> tuple[np.ndarray, np.ndarray, int]:
         """Q_pred [E, K, P] and Q_true [E, P] from the greedy policy's own play (no restorable state)."""
-        T = int(self.cfg.transitions)
-        n = min(PLAY_ENVS, T)
-        play = self._envs(self.play, n)
+        play, obs = self._play(rngs)
         eps = float(getattr(agent, "eval_epsilon", 0.0))
-        obs = np.stack([[env.reset(seed=int(rngs[e].integers(2**32)))[0] for env in play[e][:n]]
-                        for e in range(self.E)])
-        steps = math.ceil(T / n)
-        q, reward, end = [], np.zeros((self.E, n, steps)), np.zeros((self.E, n, steps), bool)
-        for t in range(steps):
+        q, reward, end = [], [], []
+        for _ in range(math.ceil(int(self.cfg.transitions) / obs.shape[1])):
             action = self._action(agent, obs, gens, eps)
             q.append(self._critic(agent, obs, action))  # [E, K, n]
-            for e in range(self.E):
-                for i, env in enumerate(play[e][:n]):
-                    o, r, terminated, truncated, _ = env.step(action[e, i])
-                    reward[e, i, t], end[e, i, t] = r, terminated or truncated
-                    obs[e, i] = env.reset()[0] if terminated or truncated else o
-        G, complete = returns_to_go(reward, end, agent.gamma, int(self.cfg.horizon))
+            r, d = self._step(play, obs, action)
+            reward.append(r)
+            end.append(d)
+        G, complete = returns_to_go(np.stack(reward, -1), np.stack(end, -1), agent.gamma, int(self.cfg.horizon))
         q_all = np.stack(q, -1)  # [E, K, n, steps]
-        P = int(self.cfg.pairs)
         q_pred, q_true = [], []
         for e in range(self.E):
             ok = np.flatnonzero(complete[e].reshape(-1))
             if not len(ok):
-                raise RuntimeError(f"no complete return in {T} steps of play; raise bias.transitions or lower bias.horizon.")
-            pick = rngs[e].choice(ok, size=min(P, len(ok)), replace=False)
+                raise RuntimeError(f"no complete return in {G.shape[-1]} steps of play; raise bias.transitions "
+                                   f"or lower bias.horizon.")
+            pick = rngs[e].choice(ok, size=min(int(self.cfg.pairs), len(ok)), replace=False)
             q_pred.append(q_all[e].reshape(q_all.shape[1], -1)[:, pick])
             q_true.append(G[e].reshape(-1)[pick])
-        return np.stack(q_pred), np.stack(q_true), steps * n
+        return np.stack(q_pred), np.stack(q_true), G[0].size
 
     def close(self) -> None:
         for rows in (self.play, self.pool):

@@ -155,3 +155,26 @@ def episode_stats(info: dict) -> list[tuple[int, float, int]]:
         return []
     ep, mask = fin["episode"], fin["_episode"]
     return [(int(i), float(ep["r"][i]), int(ep["l"][i])) for i in np.flatnonzero(mask)]
+
+
+def restorable(family: str) -> bool:
+    """Whether the family's simulator state can be saved and restored (the bias measurement)."""
+    return family in ("mujoco", "classic")
+
+
+def get_state(env: gym.Env) -> np.ndarray:
+    """The simulator state: MuJoCo's qpos and qvel, or a classic-control env's ``state``."""
+    u = env.unwrapped
+    if hasattr(u, "data") and hasattr(u, "set_state"):
+        return np.concatenate([u.data.qpos, u.data.qvel])
+    return np.array(u.state, dtype=np.float64)
+
+
+def set_state(env: gym.Env, state: np.ndarray) -> None:
+    u = env.unwrapped
+    if hasattr(u, "data") and hasattr(u, "set_state"):
+        u.set_state(state[:u.model.nq], state[u.model.nq:])
+    else:
+        u.state = state.copy()
+        if hasattr(u, "steps_beyond_terminated"):  # CartPole's "stepped after the end" guard
+            u.steps_beyond_terminated = None

@@ -11,7 +11,8 @@ from conftest import short_cfg, summary, without_timing
 from omegaconf import OmegaConf
 
 from asymq import checkpoint
-from asymq.bias import BiasMeter, get_state, returns_to_go, set_state
+from asymq.bias import BiasMeter, returns_to_go
+from asymq.envs import get_state, set_state
 from asymq.config import compose
 from asymq.train import ConfigError, train, validate
 from asymq.trainer import Trainer
