@@ -237,9 +237,10 @@ def save_hydra_files(cfg: DictConfig, run_dir: Path, overrides: list[str] | None
 
 
 def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str]] | None = None,
-          hydra_cfg: DictConfig | None = None) -> list[float | None]:
+          hydra_cfg: DictConfig | list[DictConfig] | None = None) -> list[float | None]:
     """Train ``cfgs`` as one population, member i writing into ``run_dirs[i]``; returns the final
-    evaluation return of each member (None where it failed)."""
+    evaluation return of each member (None where it failed). ``hydra_cfg``: the hydra node saved
+    as each member's .hydra/hydra.yaml (one per member, as the packed launcher passes them)."""
     for cfg in cfgs:
         validate(cfg)
     check_population(cfgs)
@@ -255,12 +256,13 @@ def train(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str
 
 
 def _train_locked(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[list[str]] | None,
-                  hydra_cfg: DictConfig | None) -> list[float | None]:
+                  hydra_cfg: DictConfig | list[DictConfig] | None) -> list[float | None]:
     resume = [check_run_dir(cfg, d) for cfg, d in zip(cfgs, run_dirs)]
     if any(resume) and not all(resume):
         raise ConfigError("some members of this population have checkpoints and some do not; train them separately.")
     for i, (cfg, d) in enumerate(zip(cfgs, run_dirs)):
-        save_hydra_files(cfg, d, overrides[i] if overrides else None, hydra_cfg)
+        save_hydra_files(cfg, d, overrides[i] if overrides else None,
+                         hydra_cfg[i] if isinstance(hydra_cfg, (list, tuple)) else hydra_cfg)
 
     cfg = cfgs[0]
     device = resolve_device(cfg.device)

@@ -7,14 +7,12 @@ as in training) on a buffer of real Hopper-v4 transitions; MSE and SMSE alternat
 drift on a shared machine hits both alike, and the ratio is what to read (the paper's claim,
 Fig 10: SMSE adds almost nothing). Part 2 trains DDPG+SMSE on Hopper-v4 through the real
 trainer and reports env steps/s after the warm-up (one member, one thread, CPU unless a GPU is
-there), beside a plain CleanRL-style single-file DDPG+SMSE written below (numpy buffer,
-nn.Linear, Adam; SMSE as the paper's Fig 7) run the same way in the same process.
+there), beside the plain CleanRL-style single-file DDPG+SMSE of benchmarks/reference_ddpg.py
+(numpy buffer, nn.Linear, Adam; SMSE as the paper's Fig 7) run the same way in the same process.
 """
 from __future__ import annotations
 
 import argparse
-import copy
-import math
 import statistics
 import tempfile
 import time
@@ -28,6 +26,8 @@ from asymq import envs, seeding
 from asymq.buffer import ReplayBuffer
 from asymq.config import compose
 from asymq.train import build_loss, make_agent, make_buffer, resolve_device, train
+
+from reference_ddpg import cleanrl_style_sps  # noqa: E402  (benchmarks/ is the script's directory)
 
 
 def random_buffer(overrides: list[str], n: int, device: torch.device) -> tuple[ReplayBuffer, envs.EnvSpec]:
@@ -99,59 +99,6 @@ def end_to_end(steps: int, device: torch.device) -> float:
     print(f"End-to-end DDPG+SMSE on Hopper-v4, {device}: {trained.sps.mean():.0f} env steps/s after "
           f"{warmup} warm-up steps (mean over {len(trained)} intervals of 500; whole run {wall:.0f} s)")
     return float(trained.sps.mean())
-
-
-def cleanrl_style_sps(steps: int, warmup: int = 1000, T: float = 3.0) -> float:
-    """Env steps/s of a plain CleanRL-style DDPG+SMSE on Hopper-v4 after ``warmup`` random steps."""
-    import gymnasium as gym
-    from torch import nn
-    from torch.nn import functional as F
-
-    def mlp(n_in: int, n_out: int) -> nn.Sequential:
-        return nn.Sequential(nn.Linear(n_in, 256), nn.ReLU(), nn.Linear(256, 256), nn.ReLU(), nn.Linear(256, n_out))
-
-    env = gym.make("Hopper-v4")
-    obs, _ = env.reset(seed=1)
-    od, ad = env.observation_space.shape[0], env.action_space.shape[0]
-    actor, qf = mlp(od, ad), mlp(od + ad, 1)
-    actor_t, qf_t = copy.deepcopy(actor), copy.deepcopy(qf)
-    q_opt, a_opt = torch.optim.Adam(qf.parameters(), lr=3e-4), torch.optim.Adam(actor.parameters(), lr=3e-4)
-    n = warmup + steps
-    O, O2, A = np.zeros((n, od), np.float32), np.zeros((n, od), np.float32), np.zeros((n, ad), np.float32)
-    R, D = np.zeros(n, np.float32), np.zeros(n, np.float32)
-    for g in range(n):
-        if g == warmup + steps // 5:
-            t0 = time.perf_counter()
-        if g < warmup:
-            a = env.action_space.sample()
-        else:
-            with torch.no_grad():
-                a = torch.tanh(actor(torch.Tensor(obs[None])))[0]
-                a = (a + torch.normal(0.0, 0.1, size=a.shape)).clamp(-1, 1).numpy()
-        o2, r, term, trunc, _ = env.step(a)
-        O[g], O2[g], A[g], R[g], D[g] = obs, o2, a, r, term
-        obs = env.reset()[0] if term or trunc else o2
-        if g > warmup:
-            idx = np.random.randint(0, g + 1, 256)
-            o, a_, r_, o2_, d_ = (torch.Tensor(x[idx]) for x in (O, A, R, O2, D))
-            with torch.no_grad():
-                y = r_ + (1 - d_) * 0.99 * qf_t(torch.cat([o2_, torch.tanh(actor_t(o2_))], 1)).view(-1)
-            td = y - qf(torch.cat([o, a_], 1)).view(-1)
-            with torch.no_grad():  # SMSE, the paper's Fig 7
-                w = torch.softmax(torch.clip(-td / T, -math.log(2), math.log(2)), 0) * 256
-            loss = (w * td.pow(2)).mean()
-            q_opt.zero_grad()
-            loss.backward()
-            q_opt.step()
-            if g % 2 == 0:
-                actor_loss = -qf(torch.cat([o, torch.tanh(actor(o))], 1)).mean()
-                a_opt.zero_grad()
-                actor_loss.backward()
-                a_opt.step()
-                for net, target in ((actor, actor_t), (qf, qf_t)):
-                    for p, tp in zip(net.parameters(), target.parameters()):
-                        tp.data.copy_(0.005 * p.data + 0.995 * tp.data)
-    return (n - warmup - steps // 5) / (time.perf_counter() - t0)
 
 
 def main() -> None:

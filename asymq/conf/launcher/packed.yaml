@@ -1,0 +1,11 @@
+# @package _global_
+# Jobs that differ only in seed and loss parameters train as one population per process (one
+# batched update for all members); every job keeps its own run directory, files and W&B run.
+# Several packs run side by side when the machine has the cores. See README "Packing many runs".
+defaults:
+  - override /hydra/launcher: packed
+
+hydra:
+  launcher:
+    max_members: 10     # most members per population (one process, one batched update)
+    processes: null     # packs side by side; null: usable cores // threads

@@ -1,0 +1,428 @@
+"""``launcher=packed`` / ``launcher=packed_slurm``: a sweep's jobs that share one shape (everything
+but seed and loss parameters, ``asymq.train.shape_key``) train as populations, one process and one
+batched update per pack (DESIGN.md §5).
+
+    python -m asymq -m loss.T=3,5,10,20,50 seed=1,2,3,4,5 launcher=packed
+
+``packed``: packs of at most ``max_members`` run on this machine, ``processes`` of them side by
+side (default: usable cores // ``threads``); a group is split into more, smaller packs while that
+leaves cores idle. ``packed_slurm``: each pack is one submitit job (requeued jobs resume, as with
+``launcher=slurm``). Every job keeps its own run directory (the one the basic launcher would use),
+CSV files, summary.json and W&B run; a job whose directory already holds a finished run is dropped
+from its pack; a job that shares its shape with no other job runs alone, with a one-line note.
+JobReturns come back in sweep order, so Hydra's multirun summary is the basic launcher's.
+"""
+# No "from __future__ import annotations": Hydra executes plugin modules outside sys.modules,
+# where dataclasses cannot resolve string annotations.
+
+import copy
+import logging
+import math
+import os
+import pickle
+import signal
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.utils import JobReturn, JobStatus, configure_log, filter_overrides, setup_globals
+from hydra.plugins.launcher import Launcher
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig, OmegaConf, open_dict, read_write
+
+log = logging.getLogger(__name__)
+
+# Thread policy (measured with benchmarks/packing.py, README "Packing many runs"): torch's OpenMP
+# pool spins between ops unless told to sleep, which makes two threads on these small GEMMs far
+# slower than one. Packs start with these unless the user set them.
+THREAD_ENV = {"OMP_WAIT_POLICY": "PASSIVE"}
+
+
+@dataclass
+class PackedLauncherConf:
+    _target_: str = "hydra_plugins.asymq_plugins.packed_launcher.PackedLauncher"
+    max_members: int = 10              # most members in one population (one process)
+    processes: Optional[int] = None    # packs side by side; null: usable cores // threads
+
+
+ConfigStore.instance().store(group="hydra/launcher", name="packed", node=PackedLauncherConf, provider="asymq")
+
+try:  # the SLURM variant needs hydra-submitit-launcher (a project dependency)
+    from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
+    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import BaseSubmititLauncher
+
+    @dataclass
+    class PackedSlurmConf(SlurmQueueConf):
+        _target_: str = "hydra_plugins.asymq_plugins.packed_launcher.PackedSlurmLauncher"
+        max_members: int = 10
+
+    ConfigStore.instance().store(group="hydra/launcher", name="packed_slurm", node=PackedSlurmConf, provider="asymq")
+except ImportError:  # pragma: no cover
+    BaseSubmititLauncher = None  # type: ignore
+
+
+# --- planning (in the launching process) ----------------------------------------------------
+@dataclass
+class Job:
+    """One sweep job, composed: its index, overrides, full config (hydra node included, with
+    ``hydra.runtime.output_dir`` set to the run directory) and the shape it packs by."""
+    idx: int
+    overrides: List[str]
+    config: DictConfig
+    run_dir: str
+    key: Optional[str]  # None: the config does not resolve; it runs alone and reports why
+
+
+def compose_job(hydra_context: HydraContext, master: DictConfig, overrides: Sequence[str], idx: int) -> Job:
+    from asymq.train import shape_key
+
+    config = hydra_context.config_loader.load_sweep_config(master, list(overrides))
+    with open_dict(config):
+        config.hydra.job.id = idx
+        config.hydra.job.num = idx
+    saved = HydraConfig.instance().cfg
+    HydraConfig.instance().set_config(config)
+    try:  # the directory run_job would use (hydra.sweep.dir / hydra.sweep.subdir), fixed now
+        run_dir = os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
+                                               str(OmegaConf.select(config, "hydra.sweep.subdir"))))
+        with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
+            config.hydra.runtime.output_dir = run_dir
+    finally:
+        HydraConfig.instance().cfg = saved
+    try:
+        key = repr(shape_key(task_config(config)))
+    except Exception:  # noqa: BLE001 - a bad config fails in its own job, with its own message
+        key = None
+    return Job(idx, list(overrides), config, run_dir, key)
+
+
+def task_config(config: DictConfig) -> DictConfig:
+    task = copy.deepcopy(config)
+    with read_write(task), open_dict(task):
+        del task["hydra"]
+    return task
+
+
+def why_alone(job: Job, others: List[Job]) -> str:
+    """The one-line note for a job that shares its shape with no other job of the sweep."""
+    if job.key is None:
+        return "its config does not resolve"
+    if not others:
+        return "it is the only job"
+    from asymq.train import config_diff, shape_key
+
+    mine = shape_key(task_config(job.config))
+    diffs = [config_diff(mine, shape_key(task_config(o.config))) for o in others if o.key is not None]
+    if not diffs:
+        return "the other jobs' configs do not resolve"
+    keys = sorted({k.split(".")[0] for k in min(diffs, key=len)})
+    return f"it differs from every other job in more than seed and loss parameters ({', '.join(keys)})"
+
+
+def split(items: List[Any], parts: int) -> List[List[Any]]:
+    """``items`` in ``parts`` consecutive chunks whose sizes differ by at most one."""
+    q, r = divmod(len(items), parts)
+    out, start = [], 0
+    for i in range(parts):
+        end = start + q + (i < r)
+        out.append(items[start:end])
+        start = end
+    return out
+
+
+def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[List[Job]], List[str]]:
+    """Packs (lists of jobs, sweep order inside) and the notes to log. Groups keep the order of
+    their first job; each is cut into ceil(n / max_members) packs, and while fewer packs than
+    ``processes`` exist, the group with the largest pack is cut once more."""
+    if max_members < 1:
+        raise ValueError(f"hydra.launcher.max_members must be >= 1 (got {max_members}).")
+    groups: Dict[Any, List[Job]] = {}
+    for job in jobs:
+        groups.setdefault(job.key if job.key is not None else ("alone", job.idx), []).append(job)
+    members = list(groups.values())
+    parts = [math.ceil(len(g) / max_members) for g in members]
+    while sum(parts) < processes:
+        sizes = [math.ceil(len(g) / p) for g, p in zip(members, parts)]
+        best = max(range(len(members)), key=lambda i: sizes[i])
+        if sizes[best] <= 1:
+            break
+        parts[best] += 1
+    packs = [pack for g, p in zip(members, parts) for pack in split(g, p)]
+    notes = []
+    for g in members:
+        if len(g) == 1:
+            job = g[0]
+            notes.append(f"#{job.idx} runs unpacked: {why_alone(job, [j for j in jobs if j is not job])}")
+    return packs, notes
+
+
+def describe(pack: List[Job]) -> str:
+    return ", ".join(f"#{j.idx}" for j in pack)
+
+
+# --- running a pack (in whatever process trains it) ------------------------------------------
+def _picklable(err: BaseException) -> BaseException:
+    try:
+        pickle.loads(pickle.dumps(err))
+        return err
+    except Exception:  # noqa: BLE001
+        return RuntimeError(f"{type(err).__name__}: {err}")
+
+
+def _job_return(job: Job, status: JobStatus, value: Any) -> JobReturn:
+    ret = JobReturn()
+    ret.cfg, ret.hydra_cfg = task_config(job.config), OmegaConf.create({"hydra": job.config.hydra})
+    ret.overrides, ret.working_dir, ret.task_name = list(job.overrides), os.getcwd(), str(job.config.hydra.job.name)
+    ret.status, ret.return_value = status, value
+    return ret
+
+
+def _resume_step(run_dir: Path) -> Optional[int]:
+    """The step a run dir's checkpoint is at (None: it has none), from its summary."""
+    from asymq import checkpoint
+    from asymq.recorder import read_summary
+
+    if not (run_dir / checkpoint.FILE).exists():
+        return None
+    summary = read_summary(run_dir) or {}
+    return summary.get("checkpoint_step", -1)
+
+
+def _log_to_every_member(jobs: List[Job]) -> List[logging.Handler]:
+    """Hydra's job logging for the first member; the same lines also go to the other members'
+    ``<job name>.log``, so every run directory holds the log file a lone run would."""
+    configure_log(jobs[0].config.hydra.job_logging, jobs[0].config.hydra.verbose)
+    root = logging.getLogger()
+    first = [h for h in root.handlers if isinstance(h, logging.FileHandler)]
+    formatter = first[0].formatter if first else logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
+    added = []
+    for job in jobs[1:]:
+        handler = logging.FileHandler(Path(job.run_dir) / f"{job.config.hydra.job.name}.log")
+        handler.setFormatter(formatter)
+        root.addHandler(handler)
+        added.append(handler)
+    return added
+
+
+def run_pack(pack: List[Job]) -> List[JobReturn]:
+    """Train the jobs of one pack as populations and return their JobReturns in pack order.
+    Jobs whose run directory holds a finished run are skipped (a relaunched sweep); the rest
+    train as one population per checkpoint step (normally all resume from the same step)."""
+    from asymq.recorder import read_summary
+    from asymq.train import ConfigError, train
+
+    setup_globals()
+    returns: Dict[int, JobReturn] = {}
+    todo: Dict[Optional[int], List[Job]] = {}
+    for job in pack:
+        Path(job.run_dir).mkdir(parents=True, exist_ok=True)
+        summary = read_summary(Path(job.run_dir))
+        if summary and summary.get("status") == "finished":
+            log.info("skipping #%d (%s): it already holds a finished run", job.idx, job.run_dir)
+            returns[job.idx] = _job_return(job, JobStatus.COMPLETED, summary.get("final_eval_return"))
+        else:
+            todo.setdefault(_resume_step(Path(job.run_dir)), []).append(job)
+    for jobs in todo.values():
+        added = _log_to_every_member(jobs)
+        saved = HydraConfig.instance().cfg
+        HydraConfig.instance().set_config(jobs[0].config)
+        try:
+            if len(jobs) > 1:
+                log.info("training %d runs as one population: %s", len(jobs), describe(jobs))
+            results = train([task_config(j.config) for j in jobs], [Path(j.run_dir) for j in jobs],
+                            [list(j.config.hydra.overrides.task) for j in jobs], [j.config.hydra for j in jobs])
+        except ConfigError as err:  # bad input: every member of the pack fails with the message
+            log.error("%s", err)
+            results = [_picklable(err)] * len(jobs)
+        except Exception as err:  # noqa: BLE001 - recorded per member; the other packs go on
+            log.exception("pack %s failed", describe(jobs))
+            results = [_picklable(err)] * len(jobs)
+        finally:
+            HydraConfig.instance().cfg = saved
+            for handler in added:
+                logging.getLogger().removeHandler(handler)
+                handler.close()
+        for job, result in zip(jobs, results):
+            if isinstance(result, BaseException):
+                returns[job.idx] = _job_return(job, JobStatus.FAILED, result)
+            elif result is None:
+                log.error("#%d failed; see %s", job.idx, Path(job.run_dir) / "summary.json")
+                returns[job.idx] = _job_return(job, JobStatus.FAILED,
+                                               RuntimeError(f"run failed; see {Path(job.run_dir) / 'summary.json'}"))
+            else:
+                log.info("#%d finished: final evaluation return %.2f (%s)", job.idx, result, job.run_dir)
+                returns[job.idx] = _job_return(job, JobStatus.COMPLETED, result)
+    return [returns[j.idx] for j in pack]
+
+
+def _worker(conn: Any, pack: List[Job], env: Dict[str, str]) -> None:
+    """A spawned process training one pack; sends its JobReturns back through ``conn``."""
+    os.environ.update(env)
+    try:
+        conn.send(run_pack(pack))
+    finally:
+        conn.close()
+
+
+def usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover
+        return os.cpu_count() or 1
+
+
+# --- the launchers -------------------------------------------------------------------------
+class PackedLauncher(Launcher):
+    def __init__(self, max_members: int = 10, processes: Optional[int] = None) -> None:
+        self.max_members, self.processes = int(max_members), processes
+        self.config: Optional[DictConfig] = None
+        self.hydra_context: Optional[HydraContext] = None
+        self.task_function: Optional[TaskFunction] = None
+
+    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+        self.config, self.hydra_context, self.task_function = config, hydra_context, task_function
+
+    def compose(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> List[Job]:
+        assert self.hydra_context is not None and self.config is not None
+        jobs = []
+        for i, overrides in enumerate(job_overrides):
+            idx = initial_job_idx + i
+            log.info(f"\t#{idx} : {' '.join(filter_overrides(overrides))}")
+            jobs.append(compose_job(self.hydra_context, self.config, overrides, idx))
+        return jobs
+
+    def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
+        setup_globals()
+        assert self.config is not None
+        configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
+        Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
+        threads = int(OmegaConf.select(self.config, "threads", default=1) or 1)
+        processes = int(self.processes or max(1, usable_cores() // threads))
+        log.info(f"Packing {len(job_overrides)} jobs (at most {self.max_members} per process, "
+                 f"{processes} process(es) side by side)")
+        jobs = self.compose(job_overrides, initial_job_idx)
+        packs, notes = plan(jobs, self.max_members, processes)
+        for note in notes:
+            log.info(note)
+        for i, pack in enumerate(packs):
+            log.info(f"pack {i}: {describe(pack)} ({len(pack)} member{'s' * (len(pack) > 1)})")
+        env = {k: os.environ.get(k, v) for k, v in THREAD_ENV.items()}
+        if len(packs) == 1 or processes == 1:
+            returns = [r for pack in packs for r in run_pack(pack)]  # here, one pack after another
+        else:
+            returns = self._side_by_side(packs, processes, env)
+        configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
+        by_idx = {r_idx: r for r_idx, r in zip([j.idx for p in packs for j in p], returns)}
+        return [by_idx[j.idx] for j in jobs]
+
+    @staticmethod
+    def _side_by_side(packs: List[List[Job]], processes: int, env: Dict[str, str]) -> List[JobReturn]:
+        """Each pack in a spawned process, ``processes`` at a time. SIGTERM/SIGUSR2/SIGINT reach
+        every running pack (each checkpoints its members and stops), then this process exits."""
+        import multiprocessing as mp
+        from multiprocessing.connection import wait
+
+        ctx = mp.get_context("spawn")
+        pending = list(enumerate(packs))
+        running: Dict[Any, Tuple[int, Any, Any]] = {}  # conn → (pack number, process, pack)
+        results: Dict[int, List[JobReturn]] = {}
+        received: List[int] = []
+
+        def forward(signum: int, frame: Any) -> None:
+            received.append(signum)
+            for _, proc, _ in running.values():
+                if proc.is_alive():
+                    os.kill(proc.pid, signum)
+
+        sigs = (signal.SIGTERM, signal.SIGUSR2, signal.SIGINT)
+        previous = {s: signal.signal(s, forward) for s in sigs}
+        try:
+            while pending or running:
+                while pending and len(running) < processes and not received:
+                    n, pack = pending.pop(0)
+                    parent, child = ctx.Pipe(duplex=False)
+                    proc = ctx.Process(target=_worker, args=(child, pack, env), name=f"asymq-pack-{n}")
+                    proc.start()
+                    child.close()
+                    running[parent] = (n, proc, pack)
+                if not running:
+                    break
+                for conn in wait(list(running)):
+                    n, proc, pack = running.pop(conn)
+                    try:
+                        results[n] = conn.recv()
+                    except EOFError:  # the process died (a signal, out of memory): its jobs failed
+                        proc.join()
+                        err = RuntimeError(f"the process training pack {n} ({describe(pack)}) exited with "
+                                           f"code {proc.exitcode}; rerun the sweep to resume it")
+                        results[n] = [_job_return(j, JobStatus.FAILED, err) for j in pack]
+                    proc.join()
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+        if received:
+            raise SystemExit(128 + received[0])
+        return [r for n in range(len(packs)) if n in results for r in results[n]]
+
+
+if BaseSubmititLauncher is not None:
+    class PackedSlurmLauncher(BaseSubmititLauncher):
+        """Each pack is one SLURM job (a job array per sweep); a requeued job reruns its pack,
+        which resumes every member from its checkpoint."""
+
+        _EXECUTOR = "slurm"
+
+        def __init__(self, max_members: int = 10, **params: Any) -> None:
+            super().__init__(**params)
+            self.max_members = int(max_members)
+
+        def __call__(self, pack: List[Job]) -> List[JobReturn]:  # type: ignore[override]
+            import submitit
+
+            for job in pack:
+                with read_write(job.config.hydra.job), open_dict(job.config.hydra.job):
+                    job.config.hydra.job.id = submitit.JobEnvironment().job_id
+            for k, v in THREAD_ENV.items():
+                os.environ.setdefault(k, v)
+            return run_pack(pack)
+
+        def checkpoint(self, *args: Any, **kwargs: Any) -> Any:
+            import submitit
+
+            return submitit.helpers.DelayedSubmission(self, *args, **kwargs)
+
+        def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
+            import submitit
+            from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
+
+            assert self.config is not None and self.hydra_context is not None
+            setup_globals()
+            jobs = [compose_job(self.hydra_context, self.config, o, initial_job_idx + i)
+                    for i, o in enumerate(job_overrides)]
+            packs, notes = plan(jobs, self.max_members)
+            for note in notes:
+                log.info(note)
+            executor = submitit.AutoExecutor(cluster=self._EXECUTOR, folder=self.params["submitit_folder"],
+                                             slurm_max_num_timeout=self.params.get("max_num_timeout", 0))
+            base = set(OmegaConf.structured(BaseQueueConf).keys())
+            executor.update_parameters(**{k if k in base else f"{self._EXECUTOR}_{k}": v for k, v in self.params.items()
+                                          if k not in ("submitit_folder", "max_num_timeout")})
+            sweep_dir = Path(str(self.config.hydra.sweep.dir))
+            sweep_dir.mkdir(parents=True, exist_ok=True)
+            log.info(f"Submitit '{self._EXECUTOR}' sweep output dir : {sweep_dir}; {len(jobs)} jobs in "
+                     f"{len(packs)} SLURM job(s) of at most {self.max_members} members")
+            for i, pack in enumerate(packs):
+                log.info(f"\tSLURM job {i}: " + "; ".join(f"#{j.idx} {' '.join(filter_overrides(j.overrides))}"
+                                                         for j in pack))
+            submitted = executor.map_array(self, packs)
+            returns: Dict[int, JobReturn] = {}
+            for pack, sub in zip(packs, submitted):
+                try:
+                    for job, ret in zip(pack, sub.results()[0]):
+                        returns[job.idx] = ret
+                except Exception as err:  # noqa: BLE001 - a cancelled or crashed SLURM job
+                    for job in pack:
+                        returns[job.idx] = _job_return(job, JobStatus.FAILED, err)
+            return [returns[j.idx] for j in jobs]

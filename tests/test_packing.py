@@ -1,0 +1,137 @@
+"""launcher=packed / packed_slurm: a sweep's jobs that share one shape train as populations, and
+every job still gets the run directory, files and results it would get alone (DESIGN.md §5)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import cli, summary, without_timing
+
+TINY = ["env=pendulum", "algo=ddpg", "total_steps=400", "algo.learning_starts=200", "eval_every=200",
+        "eval_episodes=1", "log_every=100", "checkpoint_every=100000"]
+
+
+def run_dirs(sweep_dir: Path) -> dict[str, Path]:
+    return {p.name: p for p in sweep_dir.iterdir() if p.is_dir() and not p.name.startswith(".")}
+
+
+def files(run: Path) -> set[str]:
+    return {str(p.relative_to(run)) for p in run.rglob("*") if p.is_file()}
+
+
+def test_packed_sweep_equals_basic_sweep(tmp_path):
+    args = ["seed=1,2", "loss=smse", "loss.T=3,20", *TINY]
+    packed = cli("-m", f"hydra.sweep.dir={tmp_path / 'pk'}", "launcher=packed", *args, cwd=tmp_path)
+    assert packed.returncode == 0, packed.stdout[-2000:] + packed.stderr[-2000:]
+    assert "pack 0: #0, #1 (2 members)" in packed.stdout + packed.stderr  # 2 cores: 2 packs of 2 side by side
+    basic = cli("-m", f"hydra.sweep.dir={tmp_path / 'bs'}", *args, cwd=tmp_path)
+    assert basic.returncode == 0, basic.stderr[-2000:]
+    pk, bs = run_dirs(tmp_path / "pk"), run_dirs(tmp_path / "bs")
+    assert sorted(pk) == sorted(bs) and len(pk) == 4
+    for name in pk:
+        assert files(pk[name]) == files(bs[name]), name
+        for csv in ("train.csv", "eval.csv"):
+            a, b = without_timing(pk[name] / csv), without_timing(bs[name] / csv)
+            assert list(pd.read_csv(pk[name] / csv).columns) == list(pd.read_csv(bs[name] / csv).columns)
+            pd.testing.assert_frame_equal(a, b, rtol=0, atol=0)  # the independence test's tolerance
+        s, t = summary(pk[name]), summary(bs[name])
+        assert s["status"] == t["status"] == "finished" and s["final_eval_return"] == t["final_eval_return"]
+        assert s["members"] == 2 and t["members"] == 1
+        overrides = [(r / ".hydra" / "overrides.yaml").read_text().splitlines() for r in (pk[name], bs[name])]
+        assert [o for o in overrides[0] if "launcher=" not in o] == overrides[1]
+
+
+def test_diverging_member_fails_alone_and_the_sweep_says_so(tmp_path):
+    """T = 1e-45 without the clip: -td/T overflows at that member's first update."""
+    out = cli("-m", f"hydra.sweep.dir={tmp_path / 's'}", "launcher=packed", "hydra.launcher.processes=1",
+              "seed=1", "loss=smse", "loss.T=3,1e-45", "loss.clip=null", *TINY, cwd=tmp_path)
+    assert out.returncode != 0 and "run failed; see" in out.stderr  # the multirun reports the failed job
+    runs = run_dirs(tmp_path / "s")
+    [bad] = [p for n, p in runs.items() if "loss.T=1e-45" in n]
+    [good] = [p for n, p in runs.items() if "loss.T=3" in n]
+    assert summary(bad)["status"] == "failed" and "NaN or infinite" in summary(bad)["error"]
+    assert summary(good)["status"] == "finished" and (good / "model.pt").exists()
+    assert summary(good)["members"] == 2
+
+
+def test_unpackable_jobs_run_unpacked_with_a_note(tmp_path):
+    out = cli("-m", f"hydra.sweep.dir={tmp_path / 's'}", "launcher=packed", "algo=ddpg,td3",
+              *[a for a in TINY if not a.startswith("algo=")], cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    text = out.stdout + out.stderr
+    assert "#0 runs unpacked: it differs from every other job in more than seed and loss parameters (algo)" in text
+    assert all(summary(p)["status"] == "finished" and summary(p)["members"] == 1 for p in run_dirs(tmp_path / "s").values())
+
+
+def _launch(sweep_dir: Path, *args: str) -> subprocess.Popen:
+    env = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "asymq", "-m", f"hydra.sweep.dir={sweep_dir}", "launcher=packed",
+                             *args], cwd=sweep_dir.parent, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def test_killed_packed_sweep_resumes_every_member(tmp_path):
+    """SIGTERM reaches both packs (two processes of two members); each checkpoints and stops. The
+    relaunch resumes all four; rows up to the resume step are the uninterrupted run's, bit for bit
+    (after it, episodes restart by design: the simulator state is not checkpointed)."""
+    args = ["seed=1,2", "loss=smse", "loss.T=3,20", *TINY, "total_steps=600", "checkpoint_every=200", "eval_every=300"]
+    d = tmp_path / "killed"
+    d.mkdir()
+    proc = _launch(d, *args)
+    deadline = time.time() + 120
+    while True:
+        runs = run_dirs(d) if d.exists() else {}
+        if len(runs) == 4 and all((p / "summary.json").exists() and summary(p).get("checkpoint_step") for p in runs.values()):
+            break
+        assert time.time() < deadline and proc.poll() is None, "no checkpoint in time"
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    runs = run_dirs(d)
+    assert all(summary(p)["status"] == "interrupted" for p in runs.values()), out[-2000:]
+    again = _launch(d, *args)
+    out, _ = again.communicate(timeout=120)
+    assert again.returncode == 0, out[-3000:]
+    ref = tmp_path / "ref"
+    ref.mkdir()
+    whole = _launch(ref, *args)
+    out, _ = whole.communicate(timeout=120)
+    assert whole.returncode == 0, out[-3000:]
+    for name, run in runs.items():
+        s = summary(run)
+        assert s["status"] == "finished" and s["resumed_from_step"] >= 200
+        for csv, every in (("train.csv", 100), ("eval.csv", 300)):
+            df, full = without_timing(run / csv), without_timing(run_dirs(ref)[name] / csv)
+            assert list(df.step) == list(range(every, 601, every))
+            before = df.step <= s["resumed_from_step"]
+            pd.testing.assert_frame_equal(df[before], full[before], rtol=0, atol=0)
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("slurm")
+def test_packed_slurm_sweep_is_two_jobs_of_two(slurm, tmp_path):
+    d = tmp_path / "sweep"
+    env = {**os.environ, "WANDB_MODE": "disabled"}
+    out = subprocess.run([sys.executable, "-m", "asymq", "-m", f"hydra.sweep.dir={d}", "launcher=packed_slurm",
+                          "hydra.launcher.max_members=2", "seed=1,2", "loss=smse", "loss.T=3,20", *TINY],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    runs = run_dirs(d)
+    assert len(runs) == 4
+    jobs = {summary(p)["slurm_job_id"] for p in runs.values()}
+    assert len(jobs) == 2 and None not in jobs  # 4 runs in 2 SLURM jobs
+    for p in runs.values():
+        s = summary(p)
+        assert s["status"] == "finished" and s["members"] == 2 and (p / ".hydra" / "config.yaml").exists()
+        assert list(pd.read_csv(p / "train.csv").step) == [100, 200, 300, 400]
+
+
+from test_slurm import slurm  # noqa: E402,F401  (the module-scoped local-cluster fixture)
