@@ -1,7 +1,7 @@
 """Estimation bias during training: Q_pred − Q_true (paper Algorithm 2, Appendix B.5, Fig 3).
 
 At ``bias.points`` evenly spaced steps the trainer asks :class:`BiasMeter` for one measurement
-per member. On envs whose simulator state can be saved and restored (MuJoCo: qpos/qvel; classic
+per member. On envs whose simulator state can be saved and restored (MuJoCo: qpos, qvel and the solver warm start; classic
 control: ``state``):
 
 1. explore with the current policy plus Gaussian noise (``bias.noise`` × the action scale; for

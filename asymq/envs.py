@@ -18,12 +18,14 @@ import warnings
 from dataclasses import dataclass
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from omegaconf import DictConfig
 
 warnings.filterwarnings("ignore", message=".*is out of date.*")  # v4 is our documented default
 FAMILIES = ("mujoco", "classic", "minatar", "atari")
+MJ_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 @dataclass(frozen=True)
@@ -163,17 +165,22 @@ def restorable(family: str) -> bool:
 
 
 def get_state(env: gym.Env) -> np.ndarray:
-    """The simulator state: MuJoCo's qpos and qvel, or a classic-control env's ``state``."""
+    """The simulator state: MuJoCo's integration state (qpos, qvel, actuator activations, the
+    solver's warm start, time: with the warm start a restored contact step is bit-exact, with
+    qpos/qvel alone it is not), or a classic-control env's ``state``."""
     u = env.unwrapped
-    if hasattr(u, "data") and hasattr(u, "set_state"):
-        return np.concatenate([u.data.qpos, u.data.qvel])
+    if hasattr(u, "data") and hasattr(u, "model"):
+        state = np.empty(mujoco.mj_stateSize(u.model, MJ_STATE))
+        mujoco.mj_getState(u.model, u.data, state, MJ_STATE)
+        return state
     return np.array(u.state, dtype=np.float64)
 
 
 def set_state(env: gym.Env, state: np.ndarray) -> None:
     u = env.unwrapped
-    if hasattr(u, "data") and hasattr(u, "set_state"):
-        u.set_state(state[:u.model.nq], state[u.model.nq:])
+    if hasattr(u, "data") and hasattr(u, "model"):
+        mujoco.mj_setState(u.model, u.data, state, MJ_STATE)
+        mujoco.mj_forward(u.model, u.data)  # positions of bodies, as gymnasium's set_state leaves them
     else:
         u.state = state.copy()
         if hasattr(u, "steps_beyond_terminated"):  # CartPole's "stepped after the end" guard

@@ -109,18 +109,24 @@ def test_returns_to_go_stop_at_episode_ends_and_the_horizon():
     assert complete.tolist() == [True, True, True, True, False, False]  # the last two ran off the record
 
 
-def test_mujoco_state_restores_the_trajectory():
-    """qpos/qvel saved with a transition put the simulator back: the same actions give the same
-    observations and rewards."""
-    env, other = gym.make("Hopper-v4"), gym.make("Hopper-v4")
+@pytest.mark.parametrize("env_id", ["Hopper-v4", "Ant-v4"])
+def test_mujoco_state_restores_the_trajectory(env_id):
+    """The saved simulator state puts another simulator back on the same trajectory, contacts
+    included: the same actions give the same observations and rewards. (The first reward after a
+    restore may differ by ~1e-4: gymnasium's Ant reads body positions that mj_step leaves one
+    sub-step stale, and the restore makes them current.)"""
+    env, other = gym.make(env_id), gym.make(env_id)
     env.reset(seed=1), other.reset(seed=2)
+    rng = np.random.default_rng(0)
+    act = lambda: rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)  # noqa: E731
     for _ in range(10):
-        env.step(env.action_space.sample())
-    state, actions = get_state(env), [env.action_space.sample() for _ in range(20)]
+        env.step(act())
+    state, actions = get_state(env), [act() for _ in range(30)]
     first = [env.unwrapped.step(a)[:2] for a in actions]
     set_state(other, state)
     again = [other.unwrapped.step(a)[:2] for a in actions]
-    assert all(np.array_equal(o1, o2) and r1 == r2 for (o1, r1), (o2, r2) in zip(first, again))
+    assert all(np.array_equal(o1, o2) for (o1, _), (o2, _) in zip(first, again))
+    assert first[0][1] == pytest.approx(again[0][1], abs=1e-3) and [r for _, r in first[1:]] == [r for _, r in again[1:]]
 
 
 BIAS = ["bias.points=2", "bias.transitions=100", "bias.pairs=30", "bias.horizon=40", "bias.envs=30"]
