@@ -2,13 +2,8 @@
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from pathlib import Path
-
-# Before torch is imported (OpenMP reads it once): with threads >= 2, OpenMP's default active wait
-# makes torch's small GEMMs several times slower on a shared 2-core machine (README "Packing").
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import hydra
 from omegaconf import DictConfig

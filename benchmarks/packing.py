@@ -15,7 +15,7 @@ steps/s is the mean of the train.csv intervals after the first trained fifth. Th
   reference, torch default     CleanRL as written: torch's default threads (= cores), OMP active wait
                                (timed over a quarter of the steps: it is that slow)
   asymq E=n, 1 thread          one process, one population of n members, threads=1 (the default)
-  asymq E=n, 2 threads         threads=2 with OMP_WAIT_POLICY=PASSIVE (the thread-policy question)
+  asymq E=n, 2 threads         threads=2 with OMP_WAIT_POLICY=ACTIVE or PASSIVE (the thread-policy question)
   asymq 2 x E=n side by side   two processes at once, 1 thread each (launcher=packed on 2 cores)
 """
 from __future__ import annotations
@@ -91,14 +91,14 @@ def main() -> None:
         print(json.dumps(worker(kind, int(members), int(threads), int(steps), int(warmup))))
         return
     packs = [int(n) for n in args.packs.split(",")]
-    passive = {"OMP_WAIT_POLICY": "PASSIVE"}
     # (label, kind, members, threads, env, processes side by side)
     rows = [("reference, 1 thread", "reference", 1, 1, {}, 1),
             ("reference, torch default threads", "reference", 1, 0, {}, 1),
             *[(f"asymq E={n}, 1 thread", "asymq", n, 1, {}, 1) for n in packs],
-            ("asymq E=1, 2 threads (OMP passive)", "asymq", 1, 2, passive, 1),
-            (f"asymq E={packs[-1]}, 2 threads (OMP passive)", "asymq", packs[-1], 2, passive, 1),
-            (f"asymq 2 x E={packs[-1] // 2} side by side, 1 thread each", "asymq", packs[-1] // 2, 1, {}, 2),
+            *[(f"asymq E={n}, 2 threads (OMP {policy.lower()})", "asymq", n, 2, {"OMP_WAIT_POLICY": policy}, 1)
+              for n in sorted({1, packs[-1]}) for policy in ("ACTIVE", "PASSIVE")],
+            *([(f"asymq 2 x E={packs[-1] // 2} side by side, 1 thread each", "asymq", packs[-1] // 2, 1, {}, 2)]
+              if packs[-1] >= 2 else []),
             ("reference 2 side by side, 1 thread each", "reference", 1, 1, {}, 2)]
     results: dict[str, list[tuple[float, float]]] = {r[0]: [] for r in rows}
     for rnd in range(args.rounds):

@@ -34,12 +34,6 @@ from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 log = logging.getLogger(__name__)
 
-# Thread policy (measured with benchmarks/packing.py, README "Packing many runs"): torch's OpenMP
-# pool spins between ops unless told to sleep, which makes two threads on these small GEMMs far
-# slower than one. Packs start with these unless the user set them.
-THREAD_ENV = {"OMP_WAIT_POLICY": "PASSIVE"}
-
-
 @dataclass
 class PackedLauncherConf:
     _target_: str = "hydra_plugins.asymq_plugins.packed_launcher.PackedLauncher"
@@ -257,9 +251,8 @@ def run_pack(pack: List[Job]) -> List[JobReturn]:
     return [returns[j.idx] for j in pack]
 
 
-def _worker(conn: Any, pack: List[Job], env: Dict[str, str]) -> None:
+def _worker(conn: Any, pack: List[Job]) -> None:
     """A spawned process training one pack; sends its JobReturns back through ``conn``."""
-    os.environ.update(env)
     try:
         conn.send(run_pack(pack))
     finally:
@@ -308,17 +301,16 @@ class PackedLauncher(Launcher):
             log.info(note)
         for i, pack in enumerate(packs):
             log.info(f"pack {i}: {describe(pack)} ({len(pack)} member{'s' * (len(pack) > 1)})")
-        env = {k: os.environ.get(k, v) for k, v in THREAD_ENV.items()}
         if len(packs) == 1 or processes == 1:
             returns = [r for pack in packs for r in run_pack(pack)]  # here, one pack after another
         else:
-            returns = self._side_by_side(packs, processes, env)
+            returns = self._side_by_side(packs, processes)
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         by_idx = {r_idx: r for r_idx, r in zip([j.idx for p in packs for j in p], returns)}
         return [by_idx[j.idx] for j in jobs]
 
     @staticmethod
-    def _side_by_side(packs: List[List[Job]], processes: int, env: Dict[str, str]) -> List[JobReturn]:
+    def _side_by_side(packs: List[List[Job]], processes: int) -> List[JobReturn]:
         """Each pack in a spawned process, ``processes`` at a time. SIGTERM/SIGUSR2/SIGINT reach
         every running pack (each checkpoints its members and stops), then this process exits."""
         import multiprocessing as mp
@@ -343,7 +335,7 @@ class PackedLauncher(Launcher):
                 while pending and len(running) < processes and not received:
                     n, pack = pending.pop(0)
                     parent, child = ctx.Pipe(duplex=False)
-                    proc = ctx.Process(target=_worker, args=(child, pack, env), name=f"asymq-pack-{n}")
+                    proc = ctx.Process(target=_worker, args=(child, pack), name=f"asymq-pack-{n}")
                     proc.start()
                     child.close()
                     running[parent] = (n, proc, pack)
@@ -384,8 +376,6 @@ if BaseSubmititLauncher is not None:
             for job in pack:
                 with read_write(job.config.hydra.job), open_dict(job.config.hydra.job):
                     job.config.hydra.job.id = submitit.JobEnvironment().job_id
-            for k, v in THREAD_ENV.items():
-                os.environ.setdefault(k, v)
             return run_pack(pack)
 
         def checkpoint(self, *args: Any, **kwargs: Any) -> Any:
