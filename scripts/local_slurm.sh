@@ -24,7 +24,7 @@ start() {
   $SUDO chmod 400 /etc/munge/munge.key
   pgrep -x munged >/dev/null || $SUDO /usr/sbin/munged --force
   $SUDO tee /etc/slurm/slurm.conf >/dev/null <<CONF
-ClusterName=asymq-local
+ClusterName=local
 SlurmctldHost=$host
 SlurmUser=root
 AuthType=auth/munge
@@ -66,7 +66,9 @@ CONF
   $SUDO chmod 600 /etc/slurm/slurmdbd.conf
   pgrep -x slurmdbd >/dev/null || $SUDO /usr/sbin/slurmdbd
   for _ in $(seq 1 40); do sacctmgr -n list cluster >/dev/null 2>&1 && break; sleep 0.5; done
-  sacctmgr -n -P list cluster format=cluster | grep -qx asymq-local || $SUDO sacctmgr -i add cluster asymq-local >/dev/null
+  sacctmgr -n -P list cluster format=cluster | grep -qx local || $SUDO sacctmgr -i add cluster local >/dev/null
+  # Another cluster name in the saved state (an older setup) makes slurmctld refuse to start.
+  grep -qsx local /var/spool/slurmctld/clustername || $SUDO rm -f /var/spool/slurmctld/clustername
   if pgrep -x slurmctld >/dev/null; then $SUDO scontrol reconfigure; else $SUDO /usr/sbin/slurmctld; fi
   pgrep -x slurmd >/dev/null || $SUDO /usr/sbin/slurmd
   for _ in $(seq 1 40); do
@@ -78,9 +80,14 @@ CONF
 }
 
 stop() {
+  # Let finishing jobs report to the controller first (a job whose result file is written may
+  # still be exiting); whatever still runs after 15 s is cancelled, so no node stays allocated.
+  for _ in $(seq 1 30); do [ -z "$(squeue -h 2>/dev/null)" ] && break; sleep 0.5; done
+  [ -n "$(squeue -h 2>/dev/null)" ] && { $SUDO scancel --full --user="$(id -un)" 2>/dev/null; sleep 2; }
   for daemon in slurmd slurmctld slurmdbd; do
     if pid=$(cat /run/$daemon.pid 2>/dev/null); then $SUDO kill "$pid" 2>/dev/null || true; fi
   done
+  $SUDO pkill -9 -x slurmstepd 2>/dev/null || true  # a step whose daemons are gone would linger
 }
 
 case "${1:-start}" in
