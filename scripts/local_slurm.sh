@@ -69,6 +69,12 @@ CONF
   sacctmgr -n -P list cluster format=cluster | grep -qx local || $SUDO sacctmgr -i add cluster local >/dev/null
   # Another cluster name in the saved state (an older setup) makes slurmctld refuse to start.
   grep -qsx local /var/spool/slurmctld/clustername || $SUDO rm -f /var/spool/slurmctld/clustername
+  # A controller started without accounting (another recipe, e.g. the checks' slurm.sh) cannot gain
+  # it by reconfiguring, and without sacct submitit never sees a cancelled job: restart it.
+  if pgrep -x slurmctld >/dev/null && ! scontrol show config 2>/dev/null | grep -q 'AccountingStorageType *= *accounting_storage/slurmdbd'; then
+    $SUDO kill "$(cat /run/slurmctld.pid)" 2>/dev/null || true
+    for _ in $(seq 1 20); do pgrep -x slurmctld >/dev/null || break; sleep 0.5; done
+  fi
   if pgrep -x slurmctld >/dev/null; then $SUDO scontrol reconfigure; else $SUDO /usr/sbin/slurmctld; fi
   pgrep -x slurmd >/dev/null || $SUDO /usr/sbin/slurmd
   for _ in $(seq 1 40); do
