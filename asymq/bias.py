@@ -39,7 +39,6 @@ import torch
 from omegaconf import DictConfig
 
 from asymq import envs, seeding
-from asymq.envs import get_state, restorable, set_state
 from asymq.agents.base import Agent
 from asymq.evaluation import as_input
 
@@ -96,7 +95,8 @@ class Reservoir:
     reservoir needs no generator state in checkpoints."""
 
     def __init__(self, seeds: list[int], size: int) -> None:
-        self.seeds, self.size = seeds, size
+        self.size = size
+        self.bases = [seeding.derive(s, "bias") for s in seeds]  # the replacement draws' seeds
         self.seen = np.zeros(len(seeds), np.int64)
         self.items: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = [[] for _ in seeds]
 
@@ -106,7 +106,7 @@ class Reservoir:
         if n < self.size:
             self.items[e].append(item)
             return
-        j = np.random.default_rng([seeding.derive(self.seeds[e], "bias"), n]).integers(n + 1)
+        j = np.random.default_rng([self.bases[e], n]).integers(n + 1)
         if j < self.size:
             self.items[e][j] = item
 
@@ -130,14 +130,13 @@ class BiasMeter:
                  family: str | None = None) -> None:
         self.cfg, self.seeds, self.E = cfg.bias, seeds, len(seeds)
         self.make_env = make_env or (lambda: envs.make(cfg.env, train=True))
-        self.restorable = restorable(family or cfg.env.family)
+        self.restorable = envs.restorable(family or cfg.env.family)
         total, points = int(cfg.total_steps), int(cfg.bias.points)
         self.steps = [round(k * total / points) for k in range(1, points + 1)]
         replay = self.restorable and cfg.bias.source == "replay"
         self.reservoir = Reservoir(seeds, int(cfg.bias.pairs)) if replay else None
         self.play: list[list[gym.Env]] = []   # exploration / on-trajectory envs, made on first use
         self.pool: list[list[gym.Env]] = []   # simulators restored for the Monte-Carlo rollouts
-        self.method = "restore" if self.restorable else "on_trajectory"
 
     def due(self, before: int, after: int) -> int | None:
         """The number (1, 2, ...) of the measurement point crossed by a step from ``before`` to ``after``."""
@@ -146,11 +145,9 @@ class BiasMeter:
 
     def observe(self, vec: gym.vector.VectorEnv, obs: np.ndarray, action: np.ndarray) -> None:
         """Training transitions for ``bias.source=replay``: called before the step, with its action."""
-        if self.reservoir is None:
-            return
         n = len(vec.envs) // self.E
         for i, env in enumerate(vec.envs):
-            self.reservoir.add(i // n, obs[i], action[i], get_state(env))
+            self.reservoir.add(i // n, obs[i], action[i], envs.get_state(env))
 
     # --- one measurement -------------------------------------------------------------------------
     @torch.no_grad()
@@ -174,8 +171,9 @@ class BiasMeter:
     def _row(self, q_pred: np.ndarray, q_true: np.ndarray, rollouts: int, cost: float, sim_steps: int) -> dict:
         """Statistics over the pairs for one member: q_pred [K, P], q_true [P]."""
         scale = np.abs(q_true).mean()
-        row = {"pairs": q_true.size, "rollouts": rollouts, "method": self.method,
-               "q_true_mean": q_true.mean(), "cost_s": cost, "sim_steps": sim_steps}
+        method = "restore" if self.restorable else "on_trajectory"
+        row = {"pairs": q_true.size, "rollouts": rollouts, "method": method, "q_true_mean": q_true.mean(),
+               "cost_s": cost, "sim_steps": sim_steps}
         for name, q in (("", q_pred.mean(0)), ("_min", q_pred.min(0))):
             d = q - q_true
             row.update({f"q_pred{name}_mean": q.mean(), f"bias{name}_mean": d.mean(), f"bias{name}_std": d.std(),
@@ -250,7 +248,7 @@ class BiasMeter:
         play, obs = self._play(rngs)
         rec_obs, rec_act, rec_state = [], [], []
         for _ in range(math.ceil(int(self.cfg.transitions) / obs.shape[1])):
-            rec_state.append(np.stack([[get_state(env) for env in row] for row in play]))
+            rec_state.append(np.stack([[envs.get_state(env) for env in row] for row in play]))
             action = self._action(agent, obs, gens, float(self.cfg.noise))
             rec_obs.append(obs.copy())
             rec_act.append(action)
@@ -274,7 +272,7 @@ class BiasMeter:
             m = len(pair)
             for e in range(E):
                 for i in range(m):
-                    set_state(pool[e][i], pairs.state[e, pair[i]])
+                    envs.set_state(pool[e][i], pairs.state[e, pair[i]])
             action, bonus = pairs.action[:, pair], None
             obs = pairs.obs[:, pair].copy()
             G, active, discount = np.zeros((E, m)), np.ones((E, m), bool), 1.0

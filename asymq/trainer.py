@@ -100,6 +100,7 @@ class Trainer:
         self.N = int(cfg.env.num_envs)
         self.evaluator = Evaluator(cfg.env, seeds, int(cfg.eval_episodes))
         self.bias = BiasMeter(cfg, seeds) if int(cfg.bias.points) else None
+        self.reservoir = self.bias.reservoir if self.bias is not None else None  # bias.source=replay
         self.envs, obs = envs.make_vector(cfg.env, [seeding.env_seed(s, "env", j) for s in seeds for j in range(self.N)])
         self.obs = obs
         buffer.start(obs)
@@ -112,8 +113,8 @@ class Trainer:
         for e in np.flatnonzero(self.alive):
             member = checkpoint.member_slice(state, e)
             member["buffer"] = self.buffer.member_state(e)
-            if self.bias is not None and self.bias.reservoir is not None:
-                member["bias"] = self.bias.reservoir.member_state(e)
+            if self.reservoir is not None:
+                member["bias"] = self.reservoir.member_state(e)
             checkpoint.save(self.run_dirs[e] / checkpoint.FILE, member)
             self.recorders[e].checkpointed(self.step)
 
@@ -125,8 +126,8 @@ class Trainer:
         seeding.set_states(self.replay_gens, state["replay_gens"])
         for e, member in enumerate(states):
             self.buffer.load_member_state(e, member["buffer"])
-            if self.bias is not None and self.bias.reservoir is not None:
-                self.bias.reservoir.load_member_state(e, member["bias"])
+            if self.reservoir is not None:
+                self.reservoir.load_member_state(e, member["bias"])
         # The interrupted episodes cannot be continued (the simulator state is not saved): start
         # new ones, seeded from the resume step, and leave the old rows' transitions as they are.
         obs, _ = self.envs.reset(seed=[seeding.env_seed(s, "resume", self.step, j) for s in self.seeds
@@ -211,7 +212,7 @@ class Trainer:
         action = action.flatten(0, 1).cpu().numpy()
         if not agent.discrete:
             action = np.nan_to_num(action)  # a diverged member's NaNs must not reach the env
-        if self.bias is not None:
+        if self.reservoir is not None:
             self.bias.observe(self.envs, self.obs, action)  # bias.source=replay keeps a sample
         next_obs, reward, terminated, truncated, info = self.envs.step(action)
         done = terminated | truncated
