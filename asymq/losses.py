@@ -45,6 +45,16 @@ class CriticLoss(nn.Module):
     def check(cls, **params: float | None) -> None:
         """Raise ValueError with one sentence naming the fix when parameters are invalid."""
 
+    def member_state(self, e: int) -> dict[str, Tensor]:
+        """Member e's share of the loss state (SMSE*'s T, ...) for its checkpoint, as [1, ...]."""
+        return {k: v[e:e + 1].clone() for k, v in self.state_dict().items()}
+
+    def load_member_state(self, e: int, state: dict[str, Tensor]) -> None:
+        own = self.state_dict(keep_vars=True)
+        with torch.no_grad():
+            for k, v in state.items():
+                own[k][e:e + 1] = v.to(own[k].device)
+
     def forward(self, td: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
         u = self.weights(td)
         loss = (u * td.square()).sum(-1).sum(-1)
@@ -157,3 +167,38 @@ class SMSEStar(SMSE):
             factor = torch.where(e < self.ebr_low, m, torch.where(e > self.ebr_high, 1 / m, torch.ones_like(m)))
             self.T.copy_(torch.where(due, self.T * factor, self.T))
         return loss, stats
+
+
+class MixedLoss(CriticLoss):
+    """A population whose members use different losses (one Table-1 row in one pack).
+
+    Each loss class in the pack is built over all E members (members of other classes get the
+    first of its own members' parameters, so every branch stays finite), every branch sees the
+    whole ``td`` and each member takes its own branch's loss and stats (``torch.where``: the
+    other branches pass it exactly zero gradient). The ops of a branch act on each member's row
+    alone, so a member's numbers are those of its lone run.
+
+    Checkpoints stay per member in the lone run's layout: ``member_state(e)`` is member e's slice
+    of its own loss's state, and ``load_member_state`` takes it back.
+    """
+
+    def __init__(self, losses: list[CriticLoss], owner: Tensor) -> None:
+        super().__init__()
+        self.losses = nn.ModuleList(losses)
+        self.register_buffer("owner", owner.clone(), persistent=False)  # [E]: which loss member e uses
+
+    def forward(self, td: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
+        loss, stats = None, {}
+        for i, branch in enumerate(self.losses):
+            mine = self.owner == i
+            b_loss, b_stats = branch(td)
+            loss = b_loss if loss is None else torch.where(mine, b_loss, loss)
+            for k, v in b_stats.items():
+                stats[k] = v if k not in stats else torch.where(mine, v, stats[k])
+        return loss, stats
+
+    def member_state(self, e: int) -> dict[str, Tensor]:
+        return self.losses[int(self.owner[e])].member_state(e)
+
+    def load_member_state(self, e: int, state: dict[str, Tensor]) -> None:
+        self.losses[int(self.owner[e])].load_member_state(e, state)

@@ -16,10 +16,18 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # CleanRL's SAC
 
 
 class EnsembleLinear(nn.Module):
-    """y = x W + b for E members × K copies: x [E, K, B, n_in] → [E, K, B, n_out]."""
+    """y = x W + b for E members × K copies: x [E, K, B, n_in] → [E, K, B, n_out].
 
-    def __init__(self, members: int, copies: int, n_in: int, n_out: int, gens: list[torch.Generator]) -> None:
+    ``compute_dtype`` (set by ``set_precision``): the dtype the matmul runs in (inputs, weights
+    and bias cast to it; the parameters stay fp32). ``head``: a network's output layer, which
+    stays in the parameters' dtype whatever the precision."""
+
+    compute_dtype: torch.dtype | None = None
+
+    def __init__(self, members: int, copies: int, n_in: int, n_out: int, gens: list[torch.Generator],
+                 head: bool = False) -> None:
         super().__init__()
+        self.head = head
         self.weight = nn.Parameter(torch.empty(members, copies, n_in, n_out))
         self.bias = nn.Parameter(torch.empty(members, copies, 1, n_out))
         bound = 1.0 / math.sqrt(n_in)
@@ -34,6 +42,10 @@ class EnsembleLinear(nn.Module):
         if subset is not None:
             members = torch.arange(len(subset), device=subset.device)[:, None]
             weight, bias = weight[members, subset], bias[members, subset]
+        if self.compute_dtype is not None:
+            x, weight, bias = x.to(self.compute_dtype), weight.to(self.compute_dtype), bias.to(self.compute_dtype)
+        else:
+            x = x.to(weight.dtype)  # a head after low-precision layers
         E, K, n_in, n_out = weight.shape
         if n_out == 1:
             # A batched matrix-vector product sums in an order that depends on the batch count
@@ -44,6 +56,20 @@ class EnsembleLinear(nn.Module):
         return y.view(E, K, B, n_out)
 
 
+PRECISIONS = {"fp32": None, "bf16": torch.bfloat16}
+
+
+def set_precision(module: nn.Module, precision: str) -> None:
+    """``precision=bf16``: every matmul and convolution of ``module`` but the output layers runs
+    in bf16 (accumulating in fp32); parameters, and everything outside these layers, stay fp32.
+    Output layers (the scalar Q heads, the actors' action, mean and log σ heads, DQN's Q head)
+    stay fp32: Q ≈ 300 in bf16 has a resolution near 1, the size of a TD error."""
+    dtype = PRECISIONS[precision]
+    for m in module.modules():
+        if isinstance(m, (EnsembleLinear, EnsembleConv2d)) and not getattr(m, "head", False):
+            m.compute_dtype = dtype
+
+
 class MLP(nn.Module):
     """EnsembleLinear layers of ``sizes`` with ReLU between them (and after the last if asked)."""
 
@@ -52,6 +78,7 @@ class MLP(nn.Module):
         super().__init__()
         self.layers = nn.ModuleList(EnsembleLinear(members, copies, n_in, n_out, gens)
                                     for n_in, n_out in zip(sizes[:-1], sizes[1:]))
+        self.layers[-1].head = not relu_last  # a trunk (relu_last) has no output layer of its own
         self.relu_last = relu_last
 
     def forward(self, x: Tensor, subset: Tensor | None = None) -> Tensor:
@@ -103,8 +130,8 @@ class GaussianActor(nn.Module):
                  bias: Tensor, gens: list[torch.Generator]) -> None:
         super().__init__()
         self.trunk = MLP(members, 1, [obs_dim, *hidden], gens, relu_last=True)
-        self.mean = EnsembleLinear(members, 1, hidden[-1], act_dim, gens)
-        self.log_std = EnsembleLinear(members, 1, hidden[-1], act_dim, gens)
+        self.mean = EnsembleLinear(members, 1, hidden[-1], act_dim, gens, head=True)
+        self.log_std = EnsembleLinear(members, 1, hidden[-1], act_dim, gens, head=True)
         self.register_buffer("scale", scale, persistent=False)
         self.register_buffer("offset", bias, persistent=False)
 
@@ -128,7 +155,10 @@ class GaussianActor(nn.Module):
 
 class EnsembleConv2d(nn.Module):
     """A conv layer for E members at once (one grouped convolution): x [E, B, C, H, W] → [E, B, C', H', W'].
-    Initialised like ``torch.nn.Conv2d`` (U(±1/√fan_in)), member e from its own generator."""
+    Initialised like ``torch.nn.Conv2d`` (U(±1/√fan_in)), member e from its own generator;
+    ``compute_dtype`` as for EnsembleLinear."""
+
+    compute_dtype: torch.dtype | None = None
 
     def __init__(self, members: int, c_in: int, c_out: int, kernel: int, stride: int,
                  gens: list[torch.Generator]) -> None:
@@ -144,8 +174,11 @@ class EnsembleConv2d(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         E, B = x.shape[:2]
+        weight, bias = self.weight.flatten(0, 1), self.bias.flatten()
+        if self.compute_dtype is not None:
+            x, weight, bias = x.to(self.compute_dtype), weight.to(self.compute_dtype), bias.to(self.compute_dtype)
         y = torch.nn.functional.conv2d(x.transpose(0, 1).reshape(B, E * x.shape[2], *x.shape[3:]),
-                                       self.weight.flatten(0, 1), self.bias.flatten(), self.stride, groups=E)
+                                       weight, bias, self.stride, groups=E)
         return y.view(B, E, -1, *y.shape[2:]).transpose(0, 1)
 
 

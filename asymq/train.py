@@ -1,5 +1,5 @@
 """Build everything from run configs and train them: a lone run, or a population of runs that
-differ only in seed and loss parameters (DESIGN.md §2, §5). Bad input fails here, in a second,
+differ only in seed and loss (DESIGN.md §2, §5). Bad input fails here, in a second,
 before any environment or network exists.
 """
 from __future__ import annotations
@@ -20,7 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 from asymq import bias, checkpoint, envs
 from asymq.config import CONF_DIR
 from asymq.buffer import ReplayBuffer
-from asymq.losses import CriticLoss
+from asymq.losses import CriticLoss, MixedLoss
+from asymq.nets import PRECISIONS, set_precision
 from asymq.recorder import Recorder, read_summary
 from asymq.trainer import Trainer
 
@@ -111,16 +112,19 @@ def validate(cfg: DictConfig) -> None:
     for key in ("eval_every", "eval_episodes", "checkpoint_every", "log_every", "threads"):
         if not (isinstance(cfg[key], int) and cfg[key] >= 1):
             raise ConfigError(f"{key} must be a whole number >= 1 (got {cfg[key]}).")
+    if cfg.precision not in PRECISIONS:
+        raise ConfigError(f"precision must be {' or '.join(PRECISIONS)} (got {cfg.precision}).")
     if cfg.wandb.mode not in ("disabled", "offline", "online"):
         raise ConfigError(f"wandb.mode must be disabled, offline or online (got {cfg.wandb.mode}).")
     resolve_device(cfg.device)
 
 
 def shape_key(cfg: DictConfig) -> dict:
-    """What members of one population must share: everything but seed and loss parameters."""
+    """What members of one population must share: everything but the seed and the loss (any loss
+    and any loss parameters mix in one population)."""
     c = OmegaConf.to_container(cfg, resolve=True)
     c.pop("seed")
-    c["loss"] = {k: c["loss"][k] for k in ("_target_", "name")}
+    c.pop("loss")
     return c
 
 
@@ -130,7 +134,7 @@ def check_population(cfgs: list[DictConfig]) -> None:
         other = shape_key(cfg)
         if other != first:
             keys = sorted(k for k in set(first) | set(other) if first.get(k) != other.get(k))
-            raise ConfigError(f"runs in one population may differ only in seed and loss parameters, "
+            raise ConfigError(f"runs in one population may differ only in seed and loss, "
                               f"not in {', '.join(keys)}; train them separately.")
 
 
@@ -179,10 +183,20 @@ def lock_run_dir(run_dir: Path) -> TextIO:
 
 # --- building --------------------------------------------------------------------------------
 def build_loss(loss_cfgs: list[DictConfig]) -> CriticLoss:
-    """One loss object for the population: each parameter becomes a per-member tensor [E]."""
-    params = [loss_params(c) for c in loss_cfgs]
-    tensors = {k: torch.tensor([math.inf if p[k] is None else float(p[k]) for p in params]) for k in params[0]}
-    return get_class(loss_cfgs[0]._target_)(**tensors)
+    """One loss object for the population: each parameter becomes a per-member tensor [E]. A
+    population of several losses gets a MixedLoss of one branch per loss class (in order of
+    appearance), each over all members; members of other classes lend it its first member's
+    parameters."""
+    targets = list(dict.fromkeys(str(c._target_) for c in loss_cfgs))
+    branches = []
+    for target in targets:
+        own = [loss_params(c) for c in loss_cfgs if c._target_ == target]
+        params = [loss_params(c) if c._target_ == target else own[0] for c in loss_cfgs]
+        tensors = {k: torch.tensor([math.inf if p[k] is None else float(p[k]) for p in params]) for k in own[0]}
+        branches.append(get_class(target)(**tensors))
+    if len(branches) == 1:
+        return branches[0]
+    return MixedLoss(branches, torch.tensor([targets.index(str(c._target_)) for c in loss_cfgs]))
 
 
 def make_buffer(cfg: DictConfig, spec: envs.EnvSpec, members: int, device: torch.device) -> ReplayBuffer:
@@ -197,12 +211,25 @@ def make_buffer(cfg: DictConfig, spec: envs.EnvSpec, members: int, device: torch
 
 
 def make_agent(cfg: DictConfig, spec: envs.EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device):
-    return get_class(cfg.algo._target_)(**algo_kwargs(cfg.algo), spec=spec, loss=loss, seeds=seeds, device=device)
+    agent = get_class(cfg.algo._target_)(**algo_kwargs(cfg.algo), spec=spec, loss=loss, seeds=seeds, device=device)
+    set_precision(agent, cfg.precision)
+    return agent
+
+
+def set_numerics(cfg: DictConfig, device: torch.device) -> None:
+    """Process-wide settings of the run (config.yaml's ``precision`` and ``threads``): intra-op
+    threads; on CPU, denormals flushed to zero (Adam's second moments of dead units decay into
+    denormals, which made its step 6x slower); on CUDA, TF32 for fp32 matmuls."""
+    torch.set_num_threads(int(cfg.threads))
+    if device.type == "cpu":
+        torch.set_flush_denormal(True)
+    else:
+        torch.set_float32_matmul_precision("high")
 
 
 def member_info(cfg: DictConfig, device: torch.device, members: int) -> dict:
     return {"algo": cfg.algo.name, "loss": cfg.loss.name, "env": cfg.env.name, "env_id": cfg.env.id,
-            "seed": int(cfg.seed), "total_steps": int(cfg.total_steps), "device": str(device), "members": members,
+            "seed": int(cfg.seed), "precision": cfg.precision, "total_steps": int(cfg.total_steps), "device": str(device), "members": members,
             "slurm_job_id": slurm_job_id()}
 
 
@@ -266,7 +293,7 @@ def _train_locked(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[
 
     cfg = cfgs[0]
     device = resolve_device(cfg.device)
-    torch.set_num_threads(int(cfg.threads))
+    set_numerics(cfg, device)
     seeds = [int(c.seed) for c in cfgs]
     states = [checkpoint.load(d / checkpoint.FILE) for d in run_dirs] if all(resume) else None
     if states and len({int(s["step"]) for s in states}) > 1:

@@ -31,7 +31,7 @@ from asymq.evaluation import Evaluator, as_input
 from asymq.recorder import Recorder
 
 log = logging.getLogger("asymq")
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: the loss state is per member, apart from the networks
 CURRENT_VALUE = ("T", "alpha")  # logged as their value at the end of the interval; the rest as means
 
 
@@ -109,9 +109,10 @@ class Trainer:
     def save_checkpoint(self) -> None:
         state = {"version": CHECKPOINT_VERSION, "step": self.step,
                  "credit": (self.credit.numerator, self.credit.denominator),
-                 "agent": self.agent.checkpoint_state(), "replay_gens": seeding.get_states(self.replay_gens)}
+                 "replay_gens": seeding.get_states(self.replay_gens)}
         for e in np.flatnonzero(self.alive):
             member = checkpoint.member_slice(state, e)
+            member["agent"] = self.agent.member_checkpoint(e)
             member["buffer"] = self.buffer.member_state(e)
             if self.reservoir is not None:
                 member["bias"] = self.reservoir.member_state(e)
@@ -120,9 +121,9 @@ class Trainer:
 
     def load_checkpoints(self, states: list[dict]) -> None:
         """Resume from the members' checkpoints (all at the same step)."""
-        state = checkpoint.stack_members(states)
+        state = checkpoint.stack_members([{k: v for k, v in s.items() if k != "agent"} for s in states])
         self.step, self.credit = int(state["step"]), Fraction(*state["credit"])
-        self.agent.load_checkpoint_state(state["agent"])
+        self.agent.load_member_checkpoints([s["agent"] for s in states])
         seeding.set_states(self.replay_gens, state["replay_gens"])
         for e, member in enumerate(states):
             self.buffer.load_member_state(e, member["buffer"])
@@ -288,7 +289,7 @@ class Trainer:
                                                f"lower loss.T's magnitude, tighten loss.clip or lower algo.lr")
 
     def _finish(self) -> list[float | None]:
-        model = self.agent.state_dict()
+        model = {k: v for k, v in self.agent.state_dict().items() if not k.startswith("loss.")}
         results: list[float | None] = []
         for e, rec in enumerate(self.recorders):
             if not self.alive[e]:

@@ -66,7 +66,7 @@ def test_unpackable_jobs_run_unpacked_with_a_note(tmp_path):
               *[a for a in TINY if not a.startswith("algo=")], cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     text = out.stdout + out.stderr
-    assert "#0 runs unpacked: it differs from every other job in more than seed and loss parameters (algo)" in text
+    assert "#0 runs unpacked: it differs from every other job in more than seed and loss (algo)" in text
     assert all(summary(p)["status"] == "finished" and summary(p)["members"] == 1 for p in run_dirs(tmp_path / "s").values())
 
 

@@ -92,8 +92,58 @@ def test_population_member_matches_lone_run(tmp_path):
     assert summary(pop_dirs[0])["members"] == 3
 
 
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_mixed_loss_population_members_match_lone_runs(precision, tmp_path):
+    """One population of five losses (a Table-1 row): each member's files equal its lone run's, bit
+    for bit, at fp32 and at bf16 (the bf16 batched matmuls also run one kernel per member on CPU),
+    and SMSE*'s T, EBR and the loss columns are its own."""
+    losses = ["mse", "smse", "smse_star", "l1", "l2"]
+    cfgs = [short_cfg("algo=ddpg", f"loss={loss}", f"seed={i + 1}", f"precision={precision}")
+            for i, loss in enumerate(losses)]
+    pop_dirs = [tmp_path / f"pop_{loss}" for loss in losses]
+    results = train(cfgs, pop_dirs)
+    for i in (0, 2, 3):
+        lone = tmp_path / f"lone_{losses[i]}"
+        [lone_result] = train([cfgs[i]], [lone])
+        assert results[i] == lone_result
+        for name in ("train.csv", "eval.csv"):
+            pd.testing.assert_frame_equal(without_timing(pop_dirs[i] / name), without_timing(lone / name),
+                                          rtol=0, atol=0)
+    T = [pd.read_csv(d / "train.csv")["T"].iloc[-1] for d in pop_dirs]
+    assert T[0] == math.inf and T[1] == 10 and T[2] != 10 and T[4] == 1.5
+    assert summary(pop_dirs[0])["members"] == 5 and summary(pop_dirs[0])["precision"] == precision
+
+
+def test_mixed_loss_member_resumes_alone(tmp_path, monkeypatch):
+    """A mixed population's member checkpoints hold each member's own loss state as its lone run
+    would (SMSE*'s T and update count; nothing for MSE), so each member resumes alone, to the
+    numbers of a lone run interrupted at the same step."""
+    cfgs = [short_cfg("algo=ddpg", loss, f"seed={i + 1}", "checkpoint_every=300", "total_steps=600")
+            for i, loss in enumerate(["loss=mse", "loss=smse_star"])]
+    original_save = Trainer.save_checkpoint
+
+    def save_then_crash(self):
+        original_save(self)
+        raise Crash
+
+    packed, lone = [tmp_path / "packed0", tmp_path / "packed1"], [tmp_path / "lone0", tmp_path / "lone1"]
+    monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
+    for group_cfgs, group_dirs in [(cfgs, packed), ([cfgs[0]], [lone[0]]), ([cfgs[1]], [lone[1]])]:
+        with pytest.raises(Crash):
+            train(group_cfgs, group_dirs)
+    monkeypatch.setattr(Trainer, "save_checkpoint", original_save)
+    states = [checkpoint.load(d / checkpoint.FILE) for d in packed]
+    assert states[0]["agent"]["loss"] == {} and set(states[1]["agent"]["loss"]) == {"T", "updates"}
+    for cfg, p, l in zip(cfgs, packed, lone):
+        train([cfg], [p])  # the packed member, resumed on its own
+        train([cfg], [l])
+        assert summary(p)["resumed_from_step"] == 300
+        for name in ("train.csv", "eval.csv"):
+            pd.testing.assert_frame_equal(without_timing(p / name), without_timing(l / name), rtol=0, atol=0)
+
+
 def test_population_rejects_runs_of_another_shape(tmp_path):
-    with pytest.raises(ConfigError, match="differ only in seed and loss parameters, not in algo"):
+    with pytest.raises(ConfigError, match="differ only in seed and loss, not in algo"):
         train([short_cfg("algo=ddpg"), short_cfg("algo=td3")], [tmp_path / "a", tmp_path / "b"])
 
 
@@ -125,7 +175,7 @@ def test_checkpoint_holds_everything_and_resume_continues(tmp_run, monkeypatch):
 
     def save_then_crash(self):
         original_save(self)
-        saved.update(agent=checkpoint.member_slice(self.agent.checkpoint_state(), 0), credit=self.credit)
+        saved.update(agent=self.agent.member_checkpoint(0), credit=self.credit)
         raise Crash
 
     monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
@@ -139,7 +189,7 @@ def test_checkpoint_holds_everything_and_resume_continues(tmp_run, monkeypatch):
 
     def load_and_look(self, states):
         original_load(self, states)
-        loaded.update(step=self.step, agent=checkpoint.member_slice(self.agent.checkpoint_state(), 0),
+        loaded.update(step=self.step, agent=self.agent.member_checkpoint(0),
                       credit=self.credit)
 
     monkeypatch.setattr(Trainer, "load_checkpoints", load_and_look)

@@ -15,7 +15,7 @@ import torch
 from torch import Tensor, nn
 from torch.utils.flop_counter import FlopCounterMode
 
-from asymq import seeding
+from asymq import checkpoint, seeding
 from asymq.buffer import Batch
 from asymq.envs import EnvSpec
 from asymq.losses import CriticLoss
@@ -208,13 +208,26 @@ class Agent(nn.Module):
             polyak(online, target, self.tau)
 
     # --- checkpoints -------------------------------------------------------------------------
-    def checkpoint_state(self) -> dict:
-        return {"model": self.state_dict(), "optims": {k: o.state_dict() for k, o in self.optims.items()},
-                "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()}}
+    def member_checkpoint(self, e: int) -> dict:
+        """Member e's whole agent state, [1, ...] tensors in its lone run's layout: networks,
+        targets, optimizers, random streams, and its own loss's state (SMSE*'s T) apart, since
+        members of one population may use different losses."""
+        model = {k: v for k, v in self.state_dict().items() if not k.startswith("loss.")}
+        state = {"model": model, "optims": {k: o.state_dict() for k, o in self.optims.items()},
+                 "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()}}
+        return {**checkpoint.member_slice(state, e), "loss": self.loss.member_state(e)}
 
-    def load_checkpoint_state(self, state: dict) -> None:
-        self.load_state_dict(state["model"])
+    def load_member_checkpoints(self, states: list[dict]) -> None:
+        """Inverse of member_checkpoint over the population's members."""
+        # (checkpoints written before the loss state moved out of "model" keep it there as loss.*)
+        losses = [s.get("loss", {k[5:]: v for k, v in s["model"].items() if k.startswith("loss.")}) for s in states]
+        state = checkpoint.stack_members([{k: v for k, v in s.items() if k != "loss"} for s in states])
+        missing, unexpected = self.load_state_dict(state["model"], strict=False)
+        if unexpected or any(not k.startswith("loss.") for k in missing):
+            raise RuntimeError(f"checkpoint does not fit this agent (missing {missing}, unexpected {unexpected})")
         for k, o in self.optims.items():
             o.load_state_dict(state["optims"][k])
         for k, gens in self.gen_streams.items():
             seeding.set_states(gens, state["gens"][k])
+        for e, loss_state in enumerate(losses):
+            self.loss.load_member_state(e, loss_state)

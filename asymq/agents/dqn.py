@@ -111,6 +111,6 @@ class DQNAgent(Agent):
         if self._updates % self.target_every == 0:
             polyak(self.critic, self.critic_target, 1.0)
 
-    def load_checkpoint_state(self, state: dict) -> None:
-        super().load_checkpoint_state(state)
+    def load_member_checkpoints(self, states: list[dict]) -> None:
+        super().load_member_checkpoints(states)
         self._updates = int(self.updates[0])

@@ -17,6 +17,14 @@ eval_every: 5000          # env steps between evaluations (TD3 paper's protocol)
 eval_episodes: 10         # paper B.2: "10 different random seeds", deterministic policy
 checkpoint_every: 100000  # env steps between checkpoints (the buffer is in them)
 log_every: 1000           # env steps per train.csv row
+precision: fp32           # fp32 | bf16. bf16: every matmul and convolution runs in bf16, accumulating in
+                          # fp32, on the CPU's matrix units (AMX/AVX-512 BF16) or a GPU's tensor cores; the
+                          # weights, Adam's state, TD targets, losses (SMSE's weights, EBR, SMSE*'s T), Polyak
+                          # averaging and all logged numbers stay fp32. The output layers stay fp32 too (the
+                          # scalar Q heads, the actors' heads, DQN's Q head): Q ~ 300 in bf16 has a resolution
+                          # near 1, the size of a TD error. fp32 on CUDA lets matmuls use TF32
+                          # (torch.set_float32_matmul_precision("high")); on CPU, fp32 is IEEE fp32 with
+                          # denormals flushed to zero. README "Precision" has the learning-parity result.
 threads: 1                # torch intra-op threads on CPU (2 threads on 256-wide GEMMs is slower here)
 
 bias:                     # estimation bias Q_pred − Q_true during training (paper Algorithm 2, Fig 3; asymq/bias.py)

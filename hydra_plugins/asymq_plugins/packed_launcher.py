@@ -1,5 +1,5 @@
 """``launcher=packed`` / ``launcher=packed_slurm``: a sweep's jobs that share one shape (everything
-but seed and loss parameters, ``asymq.train.shape_key``) train as populations, one process and one
+but seed and loss, ``asymq.train.shape_key``) train as populations, one process and one
 batched update per pack (DESIGN.md §5).
 
     python -m asymq -m loss.T=3,5,10,20,50 seed=1,2,3,4,5 launcher=packed
@@ -112,7 +112,7 @@ def why_alone(job: Job, others: List[Job]) -> str:
     if not diffs:
         return "the other jobs' configs do not resolve"
     keys = sorted({k.split(".")[0] for k in min(diffs, key=len)})
-    return f"it differs from every other job in more than seed and loss parameters ({', '.join(keys)})"
+    return f"it differs from every other job in more than seed and loss ({', '.join(keys)})"
 
 
 def split(items: List[Any], parts: int) -> List[List[Any]]:

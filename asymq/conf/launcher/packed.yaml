@@ -1,5 +1,5 @@
 # @package _global_
-# Jobs that differ only in seed and loss parameters train as one population per process (one
+# Jobs that differ only in seed and loss (any loss, any parameters) train as one population per process (one
 # batched update for all members); every job keeps its own run directory, files and W&B run.
 # Several packs run side by side when the machine has the cores. See README "Packing many runs".
 defaults:

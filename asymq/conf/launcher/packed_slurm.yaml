@@ -1,5 +1,5 @@
 # @package _global_
-# launcher=slurm with packing: the sweep's jobs that differ only in seed and loss parameters are
+# launcher=slurm with packing: the sweep's jobs that differ only in seed and loss (any loss, any parameters) are
 # grouped into populations of at most max_members, and each population is ONE SLURM job (a job
 # array per sweep) training all its members in one process; every job keeps its own run
 # directory. A requeued job (preemption, scontrol requeue, timeout) reruns its pack, which

@@ -1,0 +1,182 @@
+"""Where one training step's time goes: the real trainer, DDPG+SMSE on Hopper-v4 by default.
+
+    python benchmarks/profile_step.py [--members 1] [--precision fp32] [--steps 1500] [--warmup 1000]
+                                      [overrides ...]
+
+Part 1 times every phase of the trained steps with ``time.perf_counter`` wrappers around the
+trainer's and the agent's own methods (exclusive times: a phase's children are subtracted), per
+env step, after the first fifth of the trained steps:
+
+  act      the exploring policy call and its noise       env      the vector env's step
+  buffer   storing the transition (add) and sampling     target   the TD target (no grad)
+  critic   critic forward, loss, backward (not Adam)     actor    actor forward/backward (not Adam)
+  adam     every optimizer step                          polyak   the target networks' update
+  log      metric accumulation, train.csv, evaluation    loop     the rest of the loop (Python glue)
+
+Part 2 runs ``agent.update`` alone under ``torch.profiler`` and splits its time into matrix
+products (mm/bmm/baddbmm/convolutions, forward and backward), the other ATen ops (elementwise,
+reductions, indexing, casts, Adam's kernels) and what is outside any ATen op: Python and the
+autograd engine's glue — the per-op dispatch cost that a lean hot path cuts.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import torch
+
+
+class PhaseTimer:
+    """Exclusive wall time per phase label (nested phases subtract from their parent)."""
+
+    def __init__(self) -> None:
+        self.total: dict[str, float] = defaultdict(float)
+        self.stack: list[list[float]] = []
+        self.on = False
+
+    def wrap(self, label: str, fn):
+        def timed(*args, **kwargs):
+            if not self.on:
+                return fn(*args, **kwargs)
+            self.stack.append([0.0])
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                dt = time.perf_counter() - t0
+                children = self.stack.pop()[0]
+                self.total[label] += dt - children
+                if self.stack:
+                    self.stack[-1][0] += dt
+        return timed
+
+
+def build(overrides: list[str], members: int, tmp: Path):
+    from omegaconf import OmegaConf
+
+    from asymq.config import compose
+    from asymq.train import build_loss, make_agent, make_buffer, member_info, resolve_device, set_numerics
+    from asymq import envs
+    from asymq.recorder import Recorder
+    from asymq.trainer import Trainer
+
+    cfgs = [compose([*overrides, f"seed={e + 1}"]) for e in range(members)]
+    cfg = cfgs[0]
+    device = resolve_device(cfg.device)
+    set_numerics(cfg, device)
+    spec = envs.spec_of(cfg.env)
+    seeds = [int(c.seed) for c in cfgs]
+    agent = make_agent(cfg, spec, build_loss([c.loss for c in cfgs]), seeds, device)
+    buffer = make_buffer(cfg, spec, members, device)
+    dirs = [tmp / f"m{e}" for e in range(members)]
+    for d in dirs:
+        d.mkdir(parents=True)
+    recorders = [Recorder(d, member_info(c, device, members), agent.extra_metrics, 0, {"mode": "disabled"}, "",
+                          OmegaConf.to_container(c, resolve=True)) for c, d in zip(cfgs, dirs)]
+    return Trainer(cfg, agent, buffer, recorders, dirs, seeds)
+
+
+def phase_breakdown(trainer, steps: int, warmup: int) -> dict[str, float]:
+    timer, agent, t = PhaseTimer(), trainer.agent, trainer
+    start_at = warmup + steps // 5
+    collect = t._collect
+
+    def collect_switch(step, interval):
+        timer.on = step >= start_at
+        return collect(step, interval)
+
+    t._collect = timer.wrap("loop", collect_switch)
+    t.envs.step = timer.wrap("env", t.envs.step)
+    t.buffer.add = timer.wrap("buffer", t.buffer.add)
+    t.buffer.sample = timer.wrap("buffer", t.buffer.sample)
+    agent.act = timer.wrap("act", agent.act)
+    agent.random_action = timer.wrap("act", agent.random_action)
+    agent.td_target = timer.wrap("target", agent.td_target)
+    agent.critic_step = timer.wrap("critic", agent.critic_step)
+    agent.actor_step = timer.wrap("actor", agent.actor_step)
+    agent.update_targets = timer.wrap("polyak", agent.update_targets)
+    for opt in agent.optims.values():
+        opt.step = timer.wrap("adam", opt.step)
+    agent.update = timer.wrap("loop", agent.update)
+    for name in ("_log_train", "_evaluate"):
+        setattr(t, name, timer.wrap("log", getattr(t, name)))
+    t0 = [0.0]
+    orig_run_step = t._updates_due
+
+    def updates_due():
+        if timer.on and not t0[0]:
+            t0[0] = time.perf_counter()
+        return orig_run_step()
+
+    t._updates_due = updates_due
+    t.run()
+    timer.on = False
+    wall = time.perf_counter() - t0[0]
+    n = t.total_steps - start_at
+    out = {k: v / n * 1e3 for k, v in timer.total.items()}
+    out["loop"] = wall / n * 1e3 - sum(v for k, v in out.items() if k != "loop")
+    out["total"] = wall / n * 1e3
+    return out
+
+
+def update_profile(trainer, iters: int) -> dict[str, float]:
+    """agent.update alone under torch.profiler: ms per update in matmuls, other ATen ops, outside."""
+    from torch.profiler import ProfilerActivity, profile
+
+    agent, buf = trainer.agent, trainer.buffer
+    sample = lambda: buf.sample(trainer.batch_size, trainer.replay_gens, agent.gamma, agent.n_step)  # noqa: E731
+    for i in range(20):
+        agent.update(sample, 2 * i, 1)
+    t0 = time.perf_counter()
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        for i in range(iters):
+            agent.update(sample, 2 * i, 1)  # even steps: critic + actor + Polyak, as every other step
+    wall = (time.perf_counter() - t0) / iters * 1e3
+    matmul = other = 0.0
+    for evt in prof.key_averages():
+        ms = evt.self_cpu_time_total / 1e3 / iters
+        if any(k in evt.key for k in ("mm", "bmm", "baddbmm", "addmm", "convolution", "conv2d", "mkldnn")):
+            matmul += ms
+        elif evt.key.startswith("aten::") or evt.key.startswith("Optimizer"):
+            other += ms
+    return {"update (profiled wall)": wall, "matrix products": matmul, "other ATen ops": other,
+            "outside ATen (Python, autograd glue, profiler)": max(wall - matmul - other, 0.0)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--members", type=int, default=1)
+    parser.add_argument("--precision", default="fp32")
+    parser.add_argument("--steps", type=int, default=1500, help="trained env steps")
+    parser.add_argument("--warmup", type=int, default=1000, help="random steps before training")
+    parser.add_argument("--iters", type=int, default=200, help="updates under torch.profiler")
+    parser.add_argument("overrides", nargs="*")
+    args = parser.parse_args()
+    sys.path.insert(0, str(Path(__file__).parent))
+    overrides = ["algo=ddpg", "loss=smse", "env=hopper", f"precision={args.precision}", "device=cpu", "threads=1",
+                 f"total_steps={args.warmup + args.steps}", f"algo.learning_starts={args.warmup}",
+                 f"eval_every={args.warmup + args.steps}", "eval_episodes=1", "checkpoint_every=100000000",
+                 *args.overrides]
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = build(overrides, args.members, Path(tmp))
+        phases = phase_breakdown(trainer, args.steps, args.warmup)
+        prof = update_profile(trainer, args.iters)  # on the buffer the run filled
+    print(f"One training step, {' '.join(args.overrides) or 'algo=ddpg loss=smse env=hopper'}, E={args.members}, "
+          f"{args.precision}, cpu, 1 thread ({args.steps} trained steps after {args.warmup} random)")
+    print(f"  {'phase':48s} {'ms/env step':>11s} {'share':>6s}")
+    for k in ("env", "act", "buffer", "target", "critic", "actor", "adam", "polyak", "log", "loop"):
+        v = phases.get(k, 0.0)
+        print(f"  {k:48s} {v:11.3f} {v / phases['total']:6.1%}")
+    print(f"  {'total':48s} {phases['total']:11.3f}   ({1e3 / phases['total']:.0f} env steps/s, "
+          f"{args.members * 1e3 / phases['total']:.0f} member-steps/s)")
+    print(f"agent.update alone (critic + actor + Polyak), torch.profiler, mean of {args.iters}:")
+    for k, v in prof.items():
+        print(f"  {k:48s} {v:11.3f} ms")
+
+
+if __name__ == "__main__":
+    main()

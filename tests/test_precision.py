@@ -1,0 +1,111 @@
+"""precision=bf16: which layers run in bf16, what stays fp32, end-to-end runs of every agent family,
+and member independence at bf16."""
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+import torch
+
+from asymq.buffer import Batch
+from asymq.config import compose
+from asymq.nets import EnsembleConv2d, EnsembleLinear
+from asymq.train import ConfigError, build_loss, make_agent, train, validate
+from asymq import envs
+
+from conftest import short_cfg, summary, without_timing
+
+MINATAR = ["env=minatar_breakout", "total_steps=600", "algo.learning_starts=300", "eval_every=100000",
+           "eval_episodes=1", "log_every=100"]
+
+
+def agent_of(*overrides: str):
+    cfg = compose(["env=pendulum", *overrides])
+    return make_agent(cfg, envs.spec_of(cfg.env), build_loss([cfg.loss]), [1], torch.device("cpu"))
+
+
+def layer_dtypes(agent, obs: torch.Tensor, action: torch.Tensor | None):
+    """{layer name: dtype of its output} over one critic and one actor forward pass."""
+    seen, hooks = {}, []
+    for name, m in agent.named_modules():
+        if isinstance(m, (EnsembleLinear, EnsembleConv2d)):
+            hooks.append(m.register_forward_hook(lambda mod, inp, out, name=name: seen.__setitem__(name, out.dtype)))
+    with torch.no_grad():
+        if action is None:
+            agent.critic(obs)
+        else:
+            agent.critic(obs, action)
+            agent.greedy(obs)
+    for h in hooks:
+        h.remove()
+    return seen
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "sac_s"])
+def test_bf16_runs_hidden_layers_in_bf16_and_keeps_heads_and_state_fp32(algo):
+    agent = agent_of(f"algo={algo}", "precision=bf16", "algo.hidden=[32,32]")
+    seen = layer_dtypes(agent, torch.randn(1, 4, 3), torch.rand(1, 4, 1))
+    heads = {n for n in seen if n.endswith(("layers.2", "mean", "log_std"))}
+    assert heads and all(seen[n] == torch.float32 for n in heads)
+    assert all(d == torch.bfloat16 for n, d in seen.items() if n not in heads)
+    assert all(p.dtype == torch.float32 for p in agent.parameters())
+    fp32 = agent_of(f"algo={algo}", "algo.hidden=[32,32]")
+    assert all(d == torch.float32 for d in layer_dtypes(fp32, torch.randn(1, 4, 3), torch.rand(1, 4, 1)).values())
+
+
+def test_bf16_td_errors_losses_and_adam_state_are_fp32():
+    agent = agent_of("algo=ddpg", "loss=smse_star", "precision=bf16", "algo.hidden=[32,32]")
+    b = Batch(torch.randn(1, 8, 3), torch.rand(1, 8, 1) * 2 - 1, torch.randn(1, 8), torch.randn(1, 8, 3),
+              torch.full((1, 8), 0.99))
+    metrics = agent.critic_step(b, 0)
+    assert all(v.dtype == torch.float32 for v in metrics.values())
+    assert agent.critic(b.obs, b.action).dtype == torch.float32 and agent.td_target(b).dtype == torch.float32
+    state = agent.optims["critic"].state
+    assert state and all(s["exp_avg"].dtype == torch.float32 for s in state.values())
+
+
+@pytest.mark.parametrize("overrides", [
+    ["algo=ddpg", "loss=smse"], ["algo=sac_s", "loss=smse_star"],
+    ["algo=redq", "loss=mse", "algo.utd=2", "algo.hidden=[64,64]", "total_steps=300"],
+    ["algo=dqn", "loss=smse", *MINATAR]])
+def test_bf16_end_to_end(overrides, tmp_run):
+    cfg = short_cfg(*overrides, "precision=bf16") if "algo=dqn" not in overrides else compose([*overrides, "precision=bf16"])
+    [final] = train([cfg], [tmp_run])
+    s = summary(tmp_run)
+    assert final is not None and math.isfinite(final) and s["status"] == "finished" and s["precision"] == "bf16"
+    df = pd.read_csv(tmp_run / "train.csv")
+    assert math.isfinite(df.critic_loss.iloc[-1])
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac_d"])
+def test_bf16_population_member_matches_lone_run_bit_for_bit(algo, tmp_path):
+    """At bf16 too, a member's numbers do not depend on its mates: the CPU's bf16 batched matmul runs
+    each member's matrices alone, so the match is exact (rtol = atol = 0), with K = 2 critics."""
+    cfgs = [short_cfg(f"algo={algo}", "loss=smse", f"seed={s}", f"loss.T={T}", "precision=bf16")
+            for s, T in ((1, 3), (2, 20), (3, -5))]
+    dirs = [tmp_path / f"pop{i}" for i in range(3)]
+    results = train(cfgs, dirs)
+    lone = tmp_path / "lone"
+    [lone_result] = train([cfgs[2]], [lone])
+    assert results[2] == lone_result
+    for name in ("train.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(without_timing(dirs[2] / name), without_timing(lone / name), rtol=0, atol=0)
+
+
+def test_bf16_and_fp32_runs_differ_but_stay_close(tmp_path):
+    """bf16 is a real change of arithmetic (not a no-op) and not a broken one: over a 500-step
+    Pendulum run its critic losses stay within a factor of the fp32 run's."""
+    runs = {}
+    for precision in ("fp32", "bf16"):
+        train([short_cfg("algo=ddpg", "loss=smse", f"precision={precision}")], [tmp_path / precision])
+        runs[precision] = pd.read_csv(tmp_path / precision / "train.csv").critic_loss.iloc[3:]
+    assert not runs["fp32"].equals(runs["bf16"])
+    ratio = (runs["bf16"] / runs["fp32"]).to_numpy()
+    assert ((0.5 < ratio) & (ratio < 2)).all()
+
+
+@pytest.mark.parametrize("bad", ["fp16", "bogus"])
+def test_unknown_precision_is_one_sentence_naming_the_choices(bad):
+    with pytest.raises(ConfigError, match=r"precision must be fp32 or bf16 \(got " + bad):
+        validate(compose(["env=pendulum", f"precision={bad}"]))
