@@ -58,6 +58,7 @@ class ReplayBuffer:
         self.count = np.zeros(S, np.int64)    # FIFO length = sampleable transitions
         self.is_valid = np.zeros((S, R), bool)
         self.ep_t = np.zeros(S, np.int64)     # time in the episode of each stream's latest row
+        self.one_step_path = envs_per_member == 1 and frame_stack == 1  # sample's lean path applies
         self._streams = np.arange(S)
         self._s = torch.arange(S, device=device)
 
@@ -130,6 +131,8 @@ class ReplayBuffer:
         counts = self.count.reshape(self.E, self.N)
         k = torch.stack([torch.randint(int(n), (batch_size,), generator=g, device=self.device)
                          for n, g in zip(counts.sum(1), gens)])
+        if self.one_step_path and n_step == 1:
+            return self._sample_one_step(k, gamma)
         cum = torch.as_tensor(counts.cumsum(1), device=self.device)
         env = torch.searchsorted(cum, k, right=True)
         k = k - torch.where(env > 0, cum.gather(1, (env - 1).clamp(min=0)), torch.zeros_like(k))
@@ -148,6 +151,15 @@ class ReplayBuffer:
             discount = torch.where(alive, gamma ** (j + 1) * (~self.terminated[s, rj]), discount)
             alive = alive & ~self.ends[s, rj] & ((rj + 1) % self.rows != cur)
         return Batch(self._observation(s, row), self.action[s, row], reward, self._observation(s, nxt), discount)
+
+    def _sample_one_step(self, k: Tensor, gamma: float) -> Batch:
+        """``sample`` for one env per member, 1-step returns, no frame stacks (the MuJoCo case): the
+        same draws and numbers with a third of the ops."""
+        s = self._s[:, None]
+        row = self.valid_rows[s, (k + torch.as_tensor(self.head, device=self.device)[:, None]) % self.rows]
+        discount = gamma * ~self.terminated[s, row]
+        return Batch(self.obs[s, row], self.action[s, row], self.reward[s, row], self.obs[s, (row + 1) % self.rows],
+                     discount)
 
     # --- checkpoints: one member at a time, only the rows written so far ---------------------
     def member_state(self, e: int) -> dict:

@@ -47,13 +47,14 @@ class EnsembleLinear(nn.Module):
         else:
             x = x.to(weight.dtype)  # a head after low-precision layers
         E, K, n_in, n_out = weight.shape
-        if n_out == 1:
-            # A batched matrix-vector product sums in an order that depends on the batch count
-            # (E·K = 1 takes another kernel); a plain sum does not, so members stay independent.
-            return (x * weight.transpose(-1, -2)).sum(-1, keepdim=True) + bias
         B = x.shape[-2]
-        y = torch.baddbmm(bias.reshape(E * K, 1, n_out), x.reshape(E * K, B, n_in), weight.reshape(E * K, n_in, n_out))
-        return y.view(E, K, B, n_out)
+        x, weight, bias = x.reshape(E * K, B, n_in), weight.reshape(E * K, n_in, n_out), bias.reshape(E * K, 1, n_out)
+        if E * K == 1 and n_out == 1:
+            # fp32 matrix-vector products over a batch of one matrix take another kernel, which
+            # sums in another order than batches of two or more (those agree entry for entry), so
+            # a lone run computes its product as the first of two and equals its population mates.
+            return torch.baddbmm(bias.expand(2, 1, 1), x.expand(2, B, n_in), weight.expand(2, n_in, 1))[:1].view(E, K, B, 1)
+        return torch.baddbmm(bias, x, weight).view(E, K, B, n_out)
 
 
 PRECISIONS = {"fp32": None, "bf16": torch.bfloat16}

@@ -142,3 +142,17 @@ def test_member_state_holds_only_the_written_rows_of_that_member(tmp_path):
     obs_bytes = 200_000 * 2 * 4
     assert path.stat().st_size < obs_bytes / 100  # a few kB: 13 rows, not 200,000
     assert torch.load(path, weights_only=True)["streams"][0]["obs"].shape == (int(buffer.filled[1]), 2)
+
+
+def test_one_step_path_equals_the_general_sampler():
+    """The lean path (one env per member, 1-step returns, no stacks) draws the same rows and
+    returns the same tensors as the general n-step sampler, wrapped ring and several members."""
+    buffer = ReplayBuffer(3, 40, (2,), (1,), CPU)
+    fill(buffer, [(7, "term"), (9, "trunc"), (5, "term"), (12, "trunc"), (6, "term")] * 2, members=3)
+    assert buffer.one_step_path
+    lean = buffer.sample(256, gens(1, 2, 3), 0.99)
+    buffer.one_step_path = False
+    general = buffer.sample(256, gens(1, 2, 3), 0.99)
+    check_transitions(lean)
+    for a, b in zip(lean, general):
+        assert a.dtype == b.dtype and torch.equal(a, b)

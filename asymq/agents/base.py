@@ -19,6 +19,7 @@ from asymq import checkpoint, seeding
 from asymq.buffer import Batch
 from asymq.envs import EnvSpec
 from asymq.losses import CriticLoss
+from asymq.optim import LeanAdam
 
 TARGETS = ("min", "mean")
 ACTOR_Q = ("first", "min", "mean")
@@ -109,7 +110,7 @@ class Agent(nn.Module):
         return TARGETS
 
     def adam(self, params: object) -> torch.optim.Adam:
-        return torch.optim.Adam(params, lr=self.lr, fused=True)
+        return LeanAdam(params, lr=self.lr)
 
     # --- acting ------------------------------------------------------------------------------
     def random_action(self, n: int) -> Tensor:
