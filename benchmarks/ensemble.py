@@ -5,28 +5,24 @@ speed vs SAC-S+SMSE.
 
 Part 1 times one env step of REDQ's updates (G = 20 critic updates, each with Polyak, then one
 policy and α update) at Hopper-v4 sizes, batch 256: asymq's agent (the N critics one stacked
-ensemble, one batched matmul per layer) against a plain reference written below the way
-watchernyu/REDQ does it (N nn.Sequential critics, one Adam each, Python loops over them).
-Part 2 trains REDQ and SAC-S+SMSE on Hopper-v4 through the real trainer and reports env steps/s
-after the warm-up.
+ensemble, one batched matmul per layer) at fp32 and at bf16, against a plain reference written
+below the way watchernyu/REDQ does it (N nn.Sequential critics, one Adam each, Python loops over
+them), interleaved. Part 2 trains REDQ (fp32, bf16) and SAC-S+SMSE on Hopper-v4 through the real
+CLI, each in its own process, and reports env steps/s after the warm-up and peak RSS.
 """
 from __future__ import annotations
 
 import argparse
 import copy
 import statistics
-import tempfile
 import time
-from pathlib import Path
 
-import pandas as pd
 import torch
 from torch import nn
 
 from asymq import envs, seeding
-from asymq.config import compose
-from asymq.train import resolve_device, train
-from update_time import agent_for, random_buffer
+from asymq.train import resolve_device
+from update_time import agent_for, random_buffer, trained_sps
 
 
 class LoopREDQ:
@@ -107,9 +103,11 @@ def update_time(steps: int, device: torch.device) -> None:
     gens = seeding.generators([0], "replay", device)
     sample = lambda: buffer.sample(256, gens, 0.99)  # noqa: E731
     ours = agent_for(["algo=redq", "loss=mse", "env=hopper"], spec, device)
+    ours_bf16 = agent_for(["algo=redq", "loss=mse", "env=hopper", "precision=bf16"], spec, device)
     ref = LoopREDQ(spec.obs_shape[0], spec.act_shape[0], device)
     step = iter(range(10**9))
-    run = {"batched ensemble (asymq)": lambda: ours.update(sample, next(step), 20),
+    run = {"batched ensemble (asymq), fp32": lambda: ours.update(sample, next(step), 20),
+           "batched ensemble (asymq), bf16": lambda: ours_bf16.update(sample, next(step), 20),
            "loop over N critics (reference)": lambda: ref.update(sample)}
     for fn in run.values():
         fn()  # warm-up
@@ -121,18 +119,15 @@ def update_time(steps: int, device: torch.device) -> None:
     print(f"REDQ update per env step (N=10, M=2, G=20, batch 256, Hopper-v4 sizes), {device}:")
     for name, v in ms.items():
         print(f"  {name:32s} {v:8.1f} ms  (median of {steps})")
-    print(f"  loop / batched = {ms['loop over N critics (reference)'] / ms['batched ensemble (asymq)']:.2f}")
+    fp32, bf16 = ms["batched ensemble (asymq), fp32"], ms["batched ensemble (asymq), bf16"]
+    print(f"  loop / batched fp32 = {ms['loop over N critics (reference)'] / fp32:.2f}; "
+          f"batched fp32 / bf16 = {fp32 / bf16:.2f}")
 
 
-def env_steps_per_second(algo: str, loss: str, steps: int, warmup: int, device: torch.device) -> float:
-    with tempfile.TemporaryDirectory() as tmp:
-        log_every = max(steps // 4, 1)
-        cfg = compose([f"algo={algo}", f"loss={loss}", "env=hopper", f"total_steps={warmup + steps}",
-                       f"algo.learning_starts={warmup}", f"eval_every={warmup + steps}", "eval_episodes=1",
-                       f"log_every={log_every}", f"device={device.type}"])
-        train([cfg], [Path(tmp) / "run"])
-        df = pd.read_csv(Path(tmp) / "run" / "train.csv")
-    return float(df[df.step > warmup + log_every].sps.mean())
+def env_steps_per_second(overrides: list[str], steps: int, warmup: int, device: torch.device) -> tuple[float, float]:
+    log_every = max(steps // 4, 1)
+    return trained_sps(["env=hopper", *overrides, f"total_steps={warmup + steps}", f"algo.learning_starts={warmup}",
+                        f"eval_every={warmup + steps}", "eval_episodes=1", f"device={device.type}"], warmup, log_every)
 
 
 def main() -> None:
@@ -143,10 +138,12 @@ def main() -> None:
     torch.set_num_threads(1)
     device = resolve_device(args.device)
     update_time(args.steps, device)
-    redq = env_steps_per_second("redq", "mse", 40, 1000, device)
-    sac = env_steps_per_second("sac_s", "smse", 2000, 1000, device)
-    print(f"Training on Hopper-v4, {device}: REDQ {redq:.2f} env steps/s, SAC-S+SMSE {sac:.1f} env steps/s "
-          f"(SAC-S+SMSE / REDQ = {sac / redq:.0f})")
+    runs = {"REDQ, fp32": (["algo=redq", "loss=mse"], 40), "REDQ, bf16": (["algo=redq", "loss=mse", "precision=bf16"], 40),
+            "SAC-S+SMSE, fp32": (["algo=sac_s", "loss=smse"], 2000)}
+    print(f"Training on Hopper-v4, {device}, 1 thread, each run its own process:")
+    for name, (overrides, steps) in runs.items():
+        sps, rss = env_steps_per_second(overrides, steps, 1000, device)
+        print(f"  {name:18s} {sps:7.2f} env steps/s   peak RSS {rss:5.0f} MB")
 
 
 if __name__ == "__main__":

@@ -14,9 +14,12 @@ steps/s is the mean of the train.csv intervals after the first trained fifth. Th
   reference, 1 thread          torch.set_num_threads(1)
   reference, torch default     CleanRL as written: torch's default threads (= cores), OMP active wait
                                (timed over a quarter of the steps: it is that slow)
-  asymq E=n, 1 thread          one process, one population of n members, threads=1 (the default)
-  asymq E=n, 2 threads         threads=2 with OMP_WAIT_POLICY=ACTIVE or PASSIVE (the thread-policy question)
+  asymq E=n, fp32|bf16         one process, one population of n members, threads=1 (the default), precision
+  asymq E=n, 2 threads         (--threads-rows) threads=2 with OMP_WAIT_POLICY=ACTIVE or PASSIVE
   asymq 2 x E=n side by side   two processes at once, 1 thread each (launcher=packed on 2 cores)
+
+"asymq E=1, fp32" is also a user's single run with asymq's defaults; its "vs ref default" column
+compares it with the reference at torch's defaults.
 """
 from __future__ import annotations
 
@@ -32,7 +35,7 @@ from pathlib import Path
 HERE = Path(__file__).parent
 
 
-def worker(kind: str, members: int, threads: int, steps: int, warmup: int) -> dict:
+def worker(kind: str, members: int, threads: int, steps: int, warmup: int, precision: str = "fp32") -> dict:
     """One measurement in this process (torch not imported yet)."""
     import resource
 
@@ -53,7 +56,8 @@ def worker(kind: str, members: int, threads: int, steps: int, warmup: int) -> di
             cfgs = [compose(["algo=ddpg", "loss=smse", "env=hopper", f"seed={s + 1}", f"loss.T={[3, 5, 10, 20, 50][s % 5]}",
                              f"total_steps={warmup + steps}", f"algo.learning_starts={warmup}",
                              f"eval_every={warmup + steps}", "eval_episodes=1", f"log_every={log_every}",
-                             "device=cpu", f"threads={threads or 1}", "checkpoint_every=100000000"])
+                             "device=cpu", f"threads={threads or 1}", "checkpoint_every=100000000",
+                             f"precision={precision}"])
                     for s in range(members)]
             train(cfgs, [Path(tmp) / f"m{e}" for e in range(members)])
             df = pd.read_csv(Path(tmp) / "m0" / "train.csv")
@@ -63,8 +67,9 @@ def worker(kind: str, members: int, threads: int, steps: int, warmup: int) -> di
             "threads": torch.get_num_threads()}
 
 
-def spawn(kind: str, members: int, threads: int, steps: int, warmup: int, env: dict) -> subprocess.Popen:
-    cmd = [sys.executable, __file__, "--worker", kind, str(members), str(threads), str(steps), str(warmup)]
+def spawn(kind: str, members: int, threads: int, steps: int, warmup: int, env: dict,
+          precision: str = "fp32") -> subprocess.Popen:
+    cmd = [sys.executable, __file__, "--worker", kind, str(members), str(threads), str(steps), str(warmup), precision]
     return subprocess.Popen(cmd, env={**os.environ, **env}, stdout=subprocess.PIPE, text=True)
 
 
@@ -84,26 +89,28 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before training")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--packs", default="1,2,5,10")
-    parser.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
+    parser.add_argument("--threads-rows", action="store_true", help="add the 2-thread / OMP wait-policy rows")
+    parser.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        kind, members, threads, steps, warmup = args.worker
-        print(json.dumps(worker(kind, int(members), int(threads), int(steps), int(warmup))))
+        kind, members, threads, steps, warmup, precision = args.worker
+        print(json.dumps(worker(kind, int(members), int(threads), int(steps), int(warmup), precision)))
         return
     packs = [int(n) for n in args.packs.split(",")]
-    # (label, kind, members, threads, env, processes side by side)
-    rows = [("reference, 1 thread", "reference", 1, 1, {}, 1),
-            ("reference, torch default threads", "reference", 1, 0, {}, 1),
-            *[(f"asymq E={n}, 1 thread", "asymq", n, 1, {}, 1) for n in packs],
-            *[(f"asymq E={n}, 2 threads (OMP {policy.lower()})", "asymq", n, 2, {"OMP_WAIT_POLICY": policy}, 1)
-              for n in sorted({1, packs[-1]}) for policy in ("ACTIVE", "PASSIVE")],
-            *([(f"asymq 2 x E={packs[-1] // 2} side by side, 1 thread each", "asymq", packs[-1] // 2, 1, {}, 2)]
-              if packs[-1] >= 2 else []),
-            ("reference 2 side by side, 1 thread each", "reference", 1, 1, {}, 2)]
+    # (label, kind, members, threads, env, processes side by side, precision)
+    big = packs[-1]
+    rows = [("reference, 1 thread", "reference", 1, 1, {}, 1, "fp32"),
+            ("reference, torch default threads", "reference", 1, 0, {}, 1, "fp32"),
+            *[(f"asymq E={n}, {p}, 1 thread", "asymq", n, 1, {}, 1, p) for n in packs for p in ("fp32", "bf16")],
+            *([(f"asymq E={n}, 2 threads (OMP {policy.lower()})", "asymq", n, 2, {"OMP_WAIT_POLICY": policy}, 1, "fp32")
+               for n in sorted({1, big}) for policy in ("ACTIVE", "PASSIVE")] if args.threads_rows else []),
+            *([(f"asymq 2 x E={big // 2}, fp32, side by side", "asymq", big // 2, 1, {}, 2, "fp32"),
+               (f"asymq 2 x E={big}, bf16, side by side", "asymq", big, 1, {}, 2, "bf16")] if big >= 2 else []),
+            ("reference 2 side by side, 1 thread each", "reference", 1, 1, {}, 2, "fp32")]
     results: dict[str, list[tuple[float, float]]] = {r[0]: [] for r in rows}
     for rnd in range(args.rounds):
-        for label, kind, members, threads, env, procs in rows:
-            done = collect([spawn(kind, members, threads, args.steps, args.warmup, env) for _ in range(procs)])
+        for label, kind, members, threads, env, procs, precision in rows:
+            done = collect([spawn(kind, members, threads, args.steps, args.warmup, env, precision) for _ in range(procs)])
             results[label].append((sum(d["sps"] for d in done), max(d["peak_rss_mb"] for d in done)))
             print(f"  round {rnd + 1}: {label}: {results[label][-1][0]:.0f} steps/s", file=sys.stderr, flush=True)
     ref = statistics.median(s for s, _ in results["reference, 1 thread"])

@@ -2,6 +2,7 @@
 
     python benchmarks/profile_step.py [--members 1] [--precision fp32] [--steps 1500] [--warmup 1000]
                                       [overrides ...]
+    PYTHONPATH=<checkout of an older commit> python benchmarks/profile_step.py   # the same, "before"
 
 Part 1 times every phase of the trained steps with ``time.perf_counter`` wrappers around the
 trainer's and the agent's own methods (exclusive times: a phase's children are subtracted), per
@@ -59,7 +60,12 @@ def build(overrides: list[str], members: int, tmp: Path):
     from omegaconf import OmegaConf
 
     from asymq.config import compose
-    from asymq.train import build_loss, make_agent, make_buffer, member_info, resolve_device, set_numerics
+    from asymq.train import build_loss, make_agent, make_buffer, member_info, resolve_device
+    try:
+        from asymq.train import set_numerics
+    except ImportError:  # asymq before precision=: threads only (PYTHONPATH=<old checkout> for a "before")
+        def set_numerics(cfg, device):
+            torch.set_num_threads(int(cfg.threads))
     from asymq import envs
     from asymq.recorder import Recorder
     from asymq.trainer import Trainer
@@ -157,7 +163,8 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     sys.path.insert(0, str(Path(__file__).parent))
-    overrides = ["algo=ddpg", "loss=smse", "env=hopper", f"precision={args.precision}", "device=cpu", "threads=1",
+    overrides = ["algo=ddpg", "loss=smse", "env=hopper", *([f"precision={args.precision}"] if args.precision != "fp32" else []),
+                 "device=cpu", "threads=1",
                  f"total_steps={args.warmup + args.steps}", f"algo.learning_starts={args.warmup}",
                  f"eval_every={args.warmup + args.steps}", "eval_episodes=1", "checkpoint_every=100000000",
                  *args.overrides]

@@ -13,6 +13,9 @@ there), beside the plain CleanRL-style single-file DDPG+SMSE of benchmarks/refer
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import statistics
 import tempfile
 import time
@@ -25,7 +28,7 @@ import torch
 from asymq import envs, seeding
 from asymq.buffer import ReplayBuffer
 from asymq.config import compose
-from asymq.train import build_loss, make_agent, make_buffer, resolve_device, train
+from asymq.train import build_loss, make_agent, make_buffer, resolve_device, set_numerics, train
 
 from reference_ddpg import cleanrl_style_sps  # noqa: E402  (benchmarks/ is the script's directory)
 
@@ -51,8 +54,27 @@ def random_buffer(overrides: list[str], n: int, device: torch.device) -> tuple[R
 
 
 def agent_for(overrides: list[str], spec: envs.EnvSpec, device: torch.device):
-    cfg = compose(overrides)
+    """The agent a run of ``overrides`` builds (its precision included), with the run's numerics
+    (threads, denormals flushed on CPU)."""
+    cfg = compose([*overrides, f"device={device.type}"])
+    set_numerics(cfg, device)
     return make_agent(cfg, spec, build_loss([cfg.loss]), [1], device)
+
+
+def trained_sps(overrides: list[str], warmup: int, log_every: int) -> tuple[float, float]:
+    """A real run of ``python -m asymq overrides`` in its own process: env steps/s of its train.csv
+    intervals after ``warmup`` + one interval, and the process's peak RSS in MB."""
+    with tempfile.TemporaryDirectory() as tmp:
+        with open(Path(tmp) / "log", "w") as log:
+            proc = subprocess.Popen([sys.executable, "-m", "asymq", f"hydra.run.dir={tmp}/run", *overrides,
+                                     f"log_every={log_every}"], stdout=log, stderr=log,
+                                    env={**os.environ, "WANDB_MODE": "disabled"})
+            _, status, usage = os.wait4(proc.pid, 0)
+            proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode:
+            raise RuntimeError(f"run failed: {' '.join(overrides)}\n{(Path(tmp) / 'log').read_text()[-2000:]}")
+        df = pd.read_csv(Path(tmp) / "run" / "train.csv")
+    return float(df[df.step > warmup + log_every].sps.mean()), usage.ru_maxrss / 1024
 
 
 def time_updates(agent, buffer: ReplayBuffer, updates: int, first_step: int, batch_size: int = 256) -> float:
