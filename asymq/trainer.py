@@ -75,12 +75,14 @@ class Interval:
         self.counts: dict[str, int] = {}
 
     def add_metrics(self, metrics: dict[str, torch.Tensor]) -> None:
+        summed = [k for k in metrics if k in self.sums and k not in CURRENT_VALUE]
+        if summed:  # one op for all running sums
+            torch._foreach_add_([self.sums[k] for k in summed], [metrics[k] for k in summed])
         for k, v in metrics.items():
-            if k in CURRENT_VALUE or k not in self.sums:
-                self.sums[k], self.counts[k] = v.clone(), 1
-            else:
-                self.sums[k] += v
+            if k in summed:
                 self.counts[k] += 1
+            else:
+                self.sums[k], self.counts[k] = v.clone(), 1
 
     def means(self) -> dict[str, np.ndarray]:
         return {k: (v / self.counts[k]).cpu().numpy() for k, v in self.sums.items()}
