@@ -11,6 +11,7 @@ import math
 
 import torch
 from torch import Tensor, nn
+from torch.nn import functional as F
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # CleanRL's SAC
 
@@ -49,11 +50,11 @@ class EnsembleLinear(nn.Module):
         E, K, n_in, n_out = weight.shape
         B = x.shape[-2]
         x, weight, bias = x.reshape(E * K, B, n_in), weight.reshape(E * K, n_in, n_out), bias.reshape(E * K, 1, n_out)
-        if E * K == 1 and n_out == 1:
-            # fp32 matrix-vector products over a batch of one matrix take another kernel, which
-            # sums in another order than batches of two or more (those agree entry for entry), so
-            # a lone run computes its product as the first of two and equals its population mates.
-            return torch.baddbmm(bias.expand(2, 1, 1), x.expand(2, B, n_in), weight.expand(2, n_in, 1))[:1].view(E, K, B, 1)
+        if n_out == 1:
+            # An fp32 matrix-vector product over a batch of one matrix takes another kernel, which
+            # sums in another order than batches of two or more; a zero second column makes it a
+            # matrix product, which sums alike for any batch, so members stay independent.
+            return torch.baddbmm(F.pad(bias, (0, 1)), x, F.pad(weight, (0, 1)))[..., :1].reshape(E, K, B, 1)
         return torch.baddbmm(bias, x, weight).view(E, K, B, n_out)
 
 

@@ -163,7 +163,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     sys.path.insert(0, str(Path(__file__).parent))
-    overrides = ["algo=ddpg", "loss=smse", "env=hopper", *([f"precision={args.precision}"] if args.precision != "fp32" else []),
+    groups = {o.split("=")[0] for o in args.overrides}
+    defaults = [f"{g}={v}" for g, v in (("algo", "ddpg"), ("loss", "smse"), ("env", "hopper")) if g not in groups]
+    overrides = [*defaults, *([f"precision={args.precision}"] if args.precision != "fp32" else []),
                  "device=cpu", "threads=1",
                  f"total_steps={args.warmup + args.steps}", f"algo.learning_starts={args.warmup}",
                  f"eval_every={args.warmup + args.steps}", "eval_episodes=1", "checkpoint_every=100000000",
@@ -172,7 +174,7 @@ def main() -> None:
         trainer = build(overrides, args.members, Path(tmp))
         phases = phase_breakdown(trainer, args.steps, args.warmup)
         prof = update_profile(trainer, args.iters)  # on the buffer the run filled
-    print(f"One training step, {' '.join(args.overrides) or 'algo=ddpg loss=smse env=hopper'}, E={args.members}, "
+    print(f"One training step, {' '.join([*defaults, *args.overrides])}, E={args.members}, "
           f"{args.precision}, cpu, 1 thread ({args.steps} trained steps after {args.warmup} random)")
     print(f"  {'phase':48s} {'ms/env step':>11s} {'share':>6s}")
     for k in ("env", "act", "buffer", "target", "critic", "actor", "adam", "polyak", "log", "loop"):

@@ -33,12 +33,14 @@ from asymq.train import build_loss, make_agent, make_buffer, resolve_device, set
 from reference_ddpg import cleanrl_style_sps  # noqa: E402  (benchmarks/ is the script's directory)
 
 
-def random_buffer(overrides: list[str], n: int, device: torch.device) -> tuple[ReplayBuffer, envs.EnvSpec]:
-    """A run's replay buffer holding ``n`` transitions of uniformly random actions, and the spec."""
+def random_buffer(overrides: list[str], n: int, device: torch.device,
+                  members: int = 1) -> tuple[ReplayBuffer, envs.EnvSpec]:
+    """A run's (or a population's) replay buffer holding ``n`` transitions per member of uniformly
+    random actions, and the spec."""
     cfg = compose(overrides)
     spec = envs.spec_of(cfg.env)
-    vec, obs = envs.make_vector(cfg.env, list(range(int(cfg.env.num_envs))))
-    buffer = make_buffer(cfg, spec, 1, device)
+    vec, obs = envs.make_vector(cfg.env, list(range(members * int(cfg.env.num_envs))))
+    buffer = make_buffer(cfg, spec, members, device)
     buffer.start(obs)
     rng = np.random.default_rng(0)
     for _ in range(n // int(cfg.env.num_envs)):
@@ -53,12 +55,12 @@ def random_buffer(overrides: list[str], n: int, device: torch.device) -> tuple[R
     return buffer, spec
 
 
-def agent_for(overrides: list[str], spec: envs.EnvSpec, device: torch.device):
-    """The agent a run of ``overrides`` builds (its precision included), with the run's numerics
-    (threads, denormals flushed on CPU)."""
+def agent_for(overrides: list[str], spec: envs.EnvSpec, device: torch.device, members: int = 1):
+    """The agent a run (or a population of ``members`` seeds) of ``overrides`` builds, its precision
+    included, with the run's numerics (threads, denormals flushed on CPU)."""
     cfg = compose([*overrides, f"device={device.type}"])
     set_numerics(cfg, device)
-    return make_agent(cfg, spec, build_loss([cfg.loss]), [1], device)
+    return make_agent(cfg, spec, build_loss([cfg.loss] * members), list(range(1, members + 1)), device)
 
 
 def trained_sps(overrides: list[str], warmup: int, log_every: int) -> tuple[float, float]:
