@@ -17,7 +17,11 @@ env step, after the first fifth of the trained steps:
 Part 2 runs ``agent.update`` alone under ``torch.profiler`` and splits its time into matrix
 products (mm/bmm/baddbmm/convolutions, forward and backward), the other ATen ops (elementwise,
 reductions, indexing, casts, Adam's kernels) and what is outside any ATen op: Python and the
-autograd engine's glue — the per-op dispatch cost that a lean hot path cuts.
+autograd engine's glue — the per-op dispatch cost that a lean hot path cuts. (The profiler's own
+per-op cost inflates that wall time; read the shares.)
+
+Part 3 (``--floors``, alone) times the big pieces in isolation: the hidden layers' matrix
+products in fp32 and bf16 and one elementwise pass over an activation, the floors of part 1.
 """
 from __future__ import annotations
 
@@ -153,6 +157,28 @@ def update_profile(trainer, iters: int) -> dict[str, float]:
             "outside ATen (Python, autograd glue, profiler)": max(wall - matmul - other, 0.0)}
 
 
+def floors(members: int) -> None:
+    """Part 3: what the big pieces cost alone at these sizes (E members, batch 256, 256 units): the
+    256×256 by 256×256 products of the hidden layers in fp32 and bf16, and one elementwise pass
+    (ReLU, a dtype cast) over an [E, 256, 256] activation."""
+    def us(fn, n: int = 200) -> float:
+        for _ in range(20):
+            fn()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - t0) / n * 1e6
+
+    x, w = torch.randn(members, 256, 256), torch.randn(members, 256, 256)
+    xb, wb = x.bfloat16(), w.bfloat16()
+    print(f"Floors at E={members} (µs per call, one thread):")
+    print(f"  hidden-layer product [E,256,256] @ [E,256,256]: fp32 {us(lambda: torch.bmm(x, w)):.0f}, "
+          f"bf16 {us(lambda: torch.bmm(xb, wb)):.0f}")
+    print(f"  one pass over an [E,256,256] activation: ReLU fp32 {us(lambda: torch.relu(x)):.0f}, "
+          f"ReLU bf16 {us(lambda: torch.relu(xb)):.0f}, cast fp32→bf16 {us(lambda: x.bfloat16()):.0f}, "
+          f"bf16→fp32 {us(lambda: xb.float()):.0f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--members", type=int, default=1)
@@ -160,8 +186,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1500, help="trained env steps")
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before training")
     parser.add_argument("--iters", type=int, default=200, help="updates under torch.profiler")
+    parser.add_argument("--floors", action="store_true", help="only part 3: matmul and elementwise costs alone")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
+    if args.floors:
+        torch.set_num_threads(1)
+        torch.set_flush_denormal(True)  # as asymq's runs do (asymq.train.set_numerics)
+        floors(args.members)
+        return
     sys.path.insert(0, str(Path(__file__).parent))
     groups = {o.split("=")[0] for o in args.overrides}
     defaults = [f"{g}={v}" for g, v in (("algo", "ddpg"), ("loss", "smse"), ("env", "hopper")) if g not in groups]
