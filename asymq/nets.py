@@ -16,6 +16,10 @@ from torch.nn import functional as F
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # CleanRL's SAC
 
 
+def _cast(dtype: torch.dtype, *tensors: Tensor) -> tuple[Tensor, ...]:
+    return tuple(t.to(dtype) for t in tensors)
+
+
 class EnsembleLinear(nn.Module):
     """y = x W + b for E members × K copies: x [E, K, B, n_in] → [E, K, B, n_out].
 
@@ -44,7 +48,7 @@ class EnsembleLinear(nn.Module):
             members = torch.arange(len(subset), device=subset.device)[:, None]
             weight, bias = weight[members, subset], bias[members, subset]
         if self.compute_dtype is not None:
-            x, weight, bias = x.to(self.compute_dtype), weight.to(self.compute_dtype), bias.to(self.compute_dtype)
+            x, weight, bias = _cast(self.compute_dtype, x, weight, bias)
         else:
             x = x.to(weight.dtype)  # a head after low-precision layers
         E, K, n_in, n_out = weight.shape
@@ -178,8 +182,8 @@ class EnsembleConv2d(nn.Module):
         E, B = x.shape[:2]
         weight, bias = self.weight.flatten(0, 1), self.bias.flatten()
         if self.compute_dtype is not None:
-            x, weight, bias = x.to(self.compute_dtype), weight.to(self.compute_dtype), bias.to(self.compute_dtype)
-        y = torch.nn.functional.conv2d(x.transpose(0, 1).reshape(B, E * x.shape[2], *x.shape[3:]),
+            x, weight, bias = _cast(self.compute_dtype, x, weight, bias)
+        y = F.conv2d(x.transpose(0, 1).reshape(B, E * x.shape[2], *x.shape[3:]),
                                        weight, bias, self.stride, groups=E)
         return y.view(B, E, -1, *y.shape[2:]).transpose(0, 1)
 

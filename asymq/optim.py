@@ -42,6 +42,8 @@ class LeanAdam(torch.optim.Adam):
                            maximize=False, grad_scale=None, found_inf=None)
 
     def zero_grad(self, set_to_none: bool = True) -> None:
+        if not set_to_none:
+            return super().zero_grad(set_to_none=False)
         for group in self.param_groups:
             for p in group["params"]:
                 p.grad = None

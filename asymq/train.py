@@ -229,8 +229,8 @@ def set_numerics(cfg: DictConfig, device: torch.device) -> None:
 
 def member_info(cfg: DictConfig, device: torch.device, members: int) -> dict:
     return {"algo": cfg.algo.name, "loss": cfg.loss.name, "env": cfg.env.name, "env_id": cfg.env.id,
-            "seed": int(cfg.seed), "precision": cfg.precision, "total_steps": int(cfg.total_steps), "device": str(device), "members": members,
-            "slurm_job_id": slurm_job_id()}
+            "seed": int(cfg.seed), "precision": cfg.precision, "total_steps": int(cfg.total_steps),
+            "device": str(device), "members": members, "slurm_job_id": slurm_job_id()}
 
 
 def slurm_job_id() -> str | None:

@@ -291,7 +291,7 @@ class Trainer:
                                                f"lower loss.T's magnitude, tighten loss.clip or lower algo.lr")
 
     def _finish(self) -> list[float | None]:
-        model = {k: v for k, v in self.agent.state_dict().items() if not k.startswith("loss.")}
+        model = self.agent.network_state()
         results: list[float | None] = []
         for e, rec in enumerate(self.recorders):
             if not self.alive[e]:

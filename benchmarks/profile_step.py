@@ -95,11 +95,11 @@ def phase_breakdown(trainer, steps: int, warmup: int) -> dict[str, float]:
     start_at = warmup + steps // 5
     collect = t._collect
 
-    def collect_switch(step, interval):
+    def collect_switch(step, interval):  # phases are timed from start_at on
         timer.on = step >= start_at
         return collect(step, interval)
 
-    t._collect = timer.wrap("loop", collect_switch)
+    t._collect = collect_switch
     t.envs.step = timer.wrap("env", t.envs.step)
     t.buffer.add = timer.wrap("buffer", t.buffer.add)
     t.buffer.sample = timer.wrap("buffer", t.buffer.sample)
@@ -111,16 +111,15 @@ def phase_breakdown(trainer, steps: int, warmup: int) -> dict[str, float]:
     agent.update_targets = timer.wrap("polyak", agent.update_targets)
     for opt in agent.optims.values():
         opt.step = timer.wrap("adam", opt.step)
-    agent.update = timer.wrap("loop", agent.update)
     for name in ("_log_train", "_evaluate"):
         setattr(t, name, timer.wrap("log", getattr(t, name)))
     t0 = [0.0]
-    orig_run_step = t._updates_due
+    updates_due_of = t._updates_due
 
-    def updates_due():
+    def updates_due():  # the wall clock starts at the first timed step
         if timer.on and not t0[0]:
             t0[0] = time.perf_counter()
-        return orig_run_step()
+        return updates_due_of()
 
     t._updates_due = updates_due
     t.run()

@@ -209,12 +209,16 @@ class Agent(nn.Module):
             polyak(online, target, self.tau)
 
     # --- checkpoints -------------------------------------------------------------------------
+    def network_state(self) -> dict[str, Tensor]:
+        """The state dict without the loss's state (networks, targets, counters): model.pt's
+        content; a member's loss state is saved apart, in its lone run's layout."""
+        return {k: v for k, v in self.state_dict().items() if not k.startswith("loss.")}
+
     def member_checkpoint(self, e: int) -> dict:
         """Member e's whole agent state, [1, ...] tensors in its lone run's layout: networks,
         targets, optimizers, random streams, and its own loss's state (SMSE*'s T) apart, since
         members of one population may use different losses."""
-        model = {k: v for k, v in self.state_dict().items() if not k.startswith("loss.")}
-        state = {"model": model, "optims": {k: o.state_dict() for k, o in self.optims.items()},
+        state = {"model": self.network_state(), "optims": {k: o.state_dict() for k, o in self.optims.items()},
                  "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()}}
         return {**checkpoint.member_slice(state, e), "loss": self.loss.member_state(e)}
 
