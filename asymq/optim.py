@@ -1,8 +1,8 @@
 """Adam with PyTorch's fused kernel and none of its per-call Python bookkeeping (the lean hot path).
 
-``torch.optim.Adam(fused=True).step()`` spends about three times as long in Python (grouping
-tensors by device and dtype, hooks, checks) as in its one fused kernel at these network sizes
-(``benchmarks/profile_step.py``). ``LeanAdam`` is that optimizer: the first step, state and
+``torch.optim.Adam(fused=True).step()`` spends much of its time in Python (grouping tensors by
+device and dtype, hooks, checks) around its one fused kernel at these network sizes.
+``LeanAdam`` is that optimizer: the first step, state and
 ``state_dict`` are torch's own; later steps call the same kernel on lists gathered once, so the
 numbers are bit for bit torch's (tested).
 """

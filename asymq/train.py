@@ -219,7 +219,7 @@ def make_agent(cfg: DictConfig, spec: envs.EnvSpec, loss: CriticLoss, seeds: lis
 def set_numerics(cfg: DictConfig, device: torch.device) -> None:
     """Process-wide settings of the run (config.yaml's ``precision`` and ``threads``): intra-op
     threads; on CPU, denormals flushed to zero (Adam's second moments of dead units decay into
-    denormals, which made its step 6x slower); on CUDA, TF32 for fp32 matmuls."""
+    denormals, which x86 handles slowly); on CUDA, TF32 for fp32 matmuls."""
     torch.set_num_threads(int(cfg.threads))
     if device.type == "cpu":
         torch.set_flush_denormal(True)

@@ -186,8 +186,12 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before training")
     parser.add_argument("--iters", type=int, default=200, help="updates under torch.profiler")
     parser.add_argument("--floors", action="store_true", help="only part 3: matmul and elementwise costs alone")
+    parser.add_argument("--flush-denormal", action="store_true",
+                        help="flush denormals first (what asymq's runs now do; for profiling an older checkout)")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
+    if args.flush_denormal:
+        torch.set_flush_denormal(True)
     if args.floors:
         torch.set_num_threads(1)
         torch.set_flush_denormal(True)  # as asymq's runs do (asymq.train.set_numerics)
