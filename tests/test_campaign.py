@@ -41,7 +41,7 @@ def test_every_stage_composes_into_valid_runs_outside_the_work_tree(stage, tmp_p
         cfg = hydra_compose("config", [f"campaign={stage}"], return_hydra_config=True)
     assert cfg.hydra.sweep.dir == str(tmp_path / stage) and cfg.hydra.mode.name == "MULTIRUN"
     assert cfg.hydra.launcher._target_.endswith("PackedLauncher") and cfg.precision == "fp32"
-    grids = [dict(g) for g in cfg.hydra.sweeper.grids]
+    grids = [dict(g) for g in cfg.hydra.sweeper.grids] or [{}]  # a stage of params alone is one grid
     seeds = {s for g in grids for s in str(g.get("seed", cfg.hydra.sweeper.params.get("seed"))).split(",")}
     assert seeds == ({"1", "2"} if stage == "tiny" else {"1", "2", "3", "4", "5"})  # fixed: no cherry-picking
     for grid in grids:  # one job of every grid (the first value of each swept key)

@@ -4,6 +4,7 @@ regeneration that writes the same page."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +54,6 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
 
 def test_a_cell_short_of_its_planned_seeds_gets_no_verdict_and_pack_sizes_follow_resplits(results, tmp_path):
     """Stage 1 plans 5 seeds per arm: with 3 of them in, the interval is shown but not judged."""
-    import shutil
     for seed in (4, 5):
         shutil.rmtree(results / "stage1" / f"smse_s{seed}")
     run = results / "stage1" / "mse_s1"  # trained 600k steps in a pack of 6, then 400k in a pack of 3
@@ -79,3 +79,48 @@ def test_a_cell_short_of_its_planned_seeds_gets_no_verdict_and_pack_sizes_follow
 ])
 def test_verdicts(lo, hi, paper, words):
     assert verdict(lo, hi, paper, 5) == words
+
+
+BF16 = [3250.0, 3450.0, 3600.0, 3700.0, 3950.0]    # mean 3590, std 263.17
+
+
+def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(results, tmp_path):
+    """Stage 1 in bf16 (conf/campaign/stage1_bf16.yaml) sits beside stage 1's fp32 SMSE arm: its
+    own row, no comparison against an MSE arm of another precision, and the parity verdict."""
+    from test_report import edit_config
+
+    for seed, b in enumerate(BF16, 1):
+        run = write_run(results / "stage1_bf16" / f"smse_s{seed}", algo="ddpg", loss="smse", env="hopper",
+                        env_id="Hopper-v4", seed=seed, final=b, T=3.0)
+        edit_config(run, lambda c: c.__setitem__("precision", "bf16"))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    text = page.read_text()
+    assert "| Hopper-v4 | ddpg+smse(T=3) [precision=bf16] | stage1_bf16 | 5 | 3590 ± 263 |" in text
+    assert "| Hopper-v4 | ddpg+smse(T=3) | stage1 | 5 | 3600 ± 224 |" in text          # stage 1's cell unchanged
+    assert "[precision=bf16] − ddpg+mse" not in text                                   # no cross-precision MSE cell
+    diff, lo, hi = bootstrap_difference(np.array(SMSE), np.array(BF16))
+    assert diff == pytest.approx(-10) and lo < 0 < hi
+    assert (f"| 3600 ± 224 | 3590 ± 263 | -10 [{lo:.0f}, {hi:.0f}] | -0.3% | bf16 learns as fp32: the interval "
+            "holds 0 and the means are within 10% |") in text
+    for seed in (4, 5):
+        shutil.rmtree(results / "stage1_bf16" / f"smse_s{seed}")
+    report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)])
+    assert "| no verdict yet: 3 of 5 seeds finished |" in page.read_text().split("## Precision")[1]
+
+
+@pytest.mark.parametrize("shift, words", [
+    (-800.0, "bf16 does not pass: the interval excludes 0 and the means differ by more than 10%"),
+    (-400.0, "bf16 does not pass: the means differ by more than 10%"),
+])
+def test_the_parity_rule_fails_on_a_shift_or_a_wide_gap(shift, words):
+    import pandas as pd
+
+    from asymq.report.results import precision_checks
+    noisy = np.array([2000.0, 2600.0, 3600.0, 4600.0, 5200.0]) if shift == -400.0 else np.array(SMSE)
+    arm = lambda precision, r: {"env": "hopper", "env_id": "Hopper-v4", "algo": "ddpg", "loss": "smse", "T": 3.0,  # noqa: E731
+                                "precision": precision, "method": f"smse {precision}", "n": 5, "returns": r,
+                                "mean": r.mean(), "std": r.std(ddof=1)}
+    table = pd.DataFrame([arm("fp32", noisy), arm("bf16", noisy + shift)])
+    (check,) = precision_checks(table, {("hopper", "ddpg", "smse", "fp32"): 5, ("hopper", "ddpg", "smse", "bf16"): 5})
+    assert check["verdict"] == words

@@ -95,25 +95,36 @@ def _paper(mean_std: tuple[float, float] | None) -> str:
 
 
 def arms(runs) -> pd.DataFrame:
-    """One row per (stage, env, algo, loss, method) of finished runs: seeds, returns, mean ± std, IQM."""
+    """One row per (env, algo, loss, precision, method) of finished runs: their stages, seeds, returns,
+    mean ± std, IQM."""
     ok = runs.ok.copy()
     ok["stage"] = [Path(d).parent.name for d in ok.run_dir]
     rows = []
-    for (env, algo, loss, method), g in ok.groupby(["env", "algo", "loss", "method"], sort=True):
+    for (env, algo, loss, precision, method), g in ok.groupby(["env", "algo", "loss", "precision", "method"], sort=True):
         r = g.final_return.to_numpy(float)
         rows.append({"stage": ", ".join(sorted(set(g.stage))), "env": env, "env_id": g.env_id.iloc[0], "algo": algo,
-                     "loss": loss, "method": method, "n": len(r), "seeds": sorted(int(s) for s in g.seed),
+                     "loss": loss, "T": g["T"].iloc[0], "precision": precision, "method": method, "n": len(r),
+                     "seeds": sorted(int(s) for s in g.seed),
                      "returns": r, "mean": r.mean(), "std": r.std(ddof=1) if len(r) > 1 else math.nan,
                      "iqm": iqm(r)})
     return pd.DataFrame(rows)
 
 
-def comparisons(table: pd.DataFrame, planned: dict[tuple[str, str, str], int] | None = None) -> list[dict]:
-    """Each non-MSE arm against the MSE arm of its env and algo. ``planned``: the seeds the campaign
-    plans per (env, algo, loss); a cell with fewer finished gets no verdict yet."""
+Planned = dict[tuple[str, str, str, str], int]  # (env, algo, loss, precision) -> seeds the campaign plans
+
+
+def _due(planned: Planned, *arms: pd.Series) -> int:
+    """The seeds the campaign plans for the least-planned of ``arms``."""
+    return min(planned.get((a.env, a.algo, a.loss, a.precision), 0) for a in arms)
+
+
+def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
+    """Each non-MSE arm against the MSE arm of its env, algo and precision. ``planned``: the seeds
+    the campaign plans per cell; a cell with fewer finished gets no verdict yet."""
     out, planned = [], planned or {}
     for _, arm in table[table.loss != "mse"].iterrows():
-        base = table[(table.env == arm.env) & (table.algo == arm.algo) & (table.loss == "mse")]
+        base = table[(table.env == arm.env) & (table.algo == arm.algo) & (table.loss == "mse")
+                     & (table.precision == arm.precision)]
         if base.empty:
             continue
         base = base.iloc[0]
@@ -121,10 +132,42 @@ def comparisons(table: pd.DataFrame, planned: dict[tuple[str, str, str], int] | 
         p_arm, p_base = paper_of(arm.env, arm.algo, arm.loss), paper_of(arm.env, arm.algo, "mse")
         paper = p_arm[0] - p_base[0] if p_arm and p_base else None
         n = min(arm.n, base.n)
-        due = min(planned.get((arm.env, arm.algo, arm.loss), 0), planned.get((arm.env, arm.algo, "mse"), 0))
+        due = _due(planned, arm, base)
         out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
                     "iqm": (base.iqm, arm.iqm), "paper": paper, "n": n,
                     "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else verdict(lo, hi, paper, n)})
+    return out
+
+
+PARITY_WITHIN = 0.10  # the README's rule for bf16: the CI of bf16 − fp32 holds 0 and the means are within 10%
+
+
+def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
+    """Each arm trained at another precision than fp32 against the fp32 arm of the same env, algo,
+    loss and T, judged by the parity rule (``PARITY_WITHIN``) once every planned seed is in."""
+    out, planned = [], planned or {}
+    for _, arm in table[table.precision != "fp32"].iterrows():
+        same_t = table["T"].isna() if math.isnan(arm["T"]) else table["T"] == arm["T"]
+        base = table[(table.env == arm.env) & (table.algo == arm.algo) & (table.loss == arm.loss)
+                     & (table.precision == "fp32") & same_t]
+        if base.empty:
+            continue
+        base = base.iloc[0]
+        diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
+        rel = diff / abs(base["mean"]) if base["mean"] else math.nan
+        n, due = min(arm.n, base.n), _due(planned, arm, base)
+        holds, close = lo <= 0 <= hi, abs(rel) <= PARITY_WITHIN
+        if n < due:
+            words = f"no verdict yet: {n} of {due} seeds finished"
+        elif holds and close:
+            words = f"{arm.precision} learns as fp32: the interval holds 0 and the means are within {PARITY_WITHIN:.0%}"
+        else:
+            words = f"{arm.precision} does not pass: " + " and ".join(
+                w for w, bad in (("the interval excludes 0", not holds),
+                                 (f"the means differ by more than {PARITY_WITHIN:.0%}", not close)) if bad)
+        out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "fp32": (base["mean"], base["std"]),
+                    "other": (arm["mean"], arm["std"]), "diff": diff, "lo": lo, "hi": hi, "rel": rel, "n": n,
+                    "verdict": words})
     return out
 
 
@@ -172,16 +215,30 @@ def stage_jobs() -> dict[str, list[dict[str, str]]]:
     out = {}
     for stage in (s for s in stages() if s != "tiny"):
         sweeper = OmegaConf.load(CONF / f"{stage}.yaml").hydra.sweeper
-        out[stage] = [dict(o.split("=", 1) for o in job) for job in expand(dict(sweeper.params), list(sweeper.grids), [])]
+        out[stage] = [dict(o.split("=", 1) for o in job) for job in expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])]
     return out
 
 
-def planned_seeds() -> dict[tuple[str, str, str], int]:
-    """How many seeds the campaign plans per (env, algo, loss) cell."""
-    seeds: dict[tuple[str, str, str], set] = {}
-    for jobs in stage_jobs().values():
+def stage_precision(stage: str) -> str:
+    """The precision a stage's preset trains at (its own ``precision:``, else its base's)."""
+    from omegaconf import OmegaConf
+
+    from asymq.campaign import CONF
+
+    for path in (CONF / f"{stage}.yaml", CONF / "_base.yaml"):
+        value = OmegaConf.load(path).get("precision")
+        if value is not None:
+            return str(value)
+    return "fp32"
+
+
+def planned_seeds() -> Planned:
+    """How many seeds the campaign plans per (env, algo, loss, precision) cell."""
+    seeds: dict[tuple[str, str, str, str], set] = {}
+    for stage, jobs in stage_jobs().items():
         for j in jobs:
-            seeds.setdefault((j["env"], j["algo"], j["loss"]), set()).add(j["seed"])
+            seeds.setdefault((j["env"], j["algo"], j["loss"], j.get("precision", stage_precision(stage))),
+                             set()).add(j["seed"])
     return {cell: len(s) for cell, s in seeds.items()}
 
 
@@ -241,6 +298,17 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                       "Verdicts, once every planned seed of both arms has finished: *reproduced* when the interval "
                       "excludes 0 on the paper's side; *not reproduced* when it excludes 0 on the other side, or holds 0 "
                       "and excludes the paper's difference; else *inconclusive*.", ""]
+        checks = precision_checks(table, planned_seeds())
+        if checks:
+            header = ["env", "difference", "fp32", "other precision", "difference (95% bootstrap CI)", "relative", "verdict"]
+            rows = [[c["env_id"], c["vs"], _fmt(c["fp32"]), _fmt(c["other"]),
+                     " ".join([num(c["diff"], c["fp32"][0]), f"[{num(c['lo'], c['fp32'][0])}, {num(c['hi'], c['fp32'][0])}]"]),
+                     f"{c['rel']:+.1%}",
+                     c["verdict"]] for c in checks]
+            lines += ["## Precision: does bf16 learn as fp32?", "", table_md(header, rows),
+                      "The learning-parity rule of the speed work (docs/benchmarks.md#precision): bf16 trains the "
+                      "campaign's later stages only if, at 1M steps and every planned seed, the interval of bf16 − fp32 "
+                      f"holds 0 and the means are within {PARITY_WITHIN:.0%}; else they stay at fp32.", ""]
     figures = sorted((report_dir / "figures").glob("*.png")) if (report_dir / "figures").is_dir() else []
     if figures:
         lines += ["## Curves", "", "Learning curves (mean ± std over seeds), EBR and T over training and, where a "
