@@ -301,10 +301,10 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
         checks = precision_checks(table, planned_seeds())
         if checks:
             header = ["env", "difference", "fp32", "other precision", "difference (95% bootstrap CI)", "relative", "verdict"]
+            at = lambda x, c: num(x, c["fp32"][0])  # noqa: E731  (decimals by the size of the returns)
             rows = [[c["env_id"], c["vs"], _fmt(c["fp32"]), _fmt(c["other"]),
-                     " ".join([num(c["diff"], c["fp32"][0]), f"[{num(c['lo'], c['fp32'][0])}, {num(c['hi'], c['fp32'][0])}]"]),
-                     f"{c['rel']:+.1%}",
-                     c["verdict"]] for c in checks]
+                     f"{at(c['diff'], c)} [{at(c['lo'], c)}, {at(c['hi'], c)}]", f"{c['rel']:+.1%}", c["verdict"]]
+                    for c in checks]
             lines += ["## Precision: does bf16 learn as fp32?", "", table_md(header, rows),
                       "The learning-parity rule of the speed work (docs/benchmarks.md#precision): bf16 trains the "
                       "campaign's later stages only if, at 1M steps and every planned seed, the interval of bf16 − fp32 "
