@@ -1,0 +1,5 @@
+- env=hopper
+- algo=ddpg
+- loss=mse
+- seed=4
+- sweep=campaign_stage1

@@ -1,0 +1,5 @@
+- env=hopper
+- algo=ddpg
+- loss=mse
+- seed=5
+- sweep=campaign_stage1
