@@ -1,0 +1,6 @@
+- env=hopper
+- algo=ddpg
+- loss=smse
+- loss.T=3
+- seed=4
+- sweep=campaign_stage1

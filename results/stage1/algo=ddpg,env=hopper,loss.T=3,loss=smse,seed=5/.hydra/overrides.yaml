@@ -1,0 +1,6 @@
+- env=hopper
+- algo=ddpg
+- loss=smse
+- loss.T=3
+- seed=5
+- sweep=campaign_stage1
