@@ -45,6 +45,7 @@ def bootstrap_diff(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int =
 
 
 def analyse(sweep: Path, out: Path) -> str:
+    from asymq.report.results import PARITY_WITHIN  # the rule the results page applies too
     from asymq.report.runs import load
 
     runs = load([sweep])
@@ -73,7 +74,7 @@ def analyse(sweep: Path, out: Path) -> str:
     for col, name in (("final", "final return"), ("last20k", f"mean return, last {LAST // 1000}k steps")):
         a, b = arms["fp32"][col].to_numpy(float), arms["bf16"][col].to_numpy(float)
         lo, hi = bootstrap_diff(a, b)
-        covers, close = lo <= 0 <= hi, abs(b.mean() - a.mean()) <= 0.1 * abs(a.mean())
+        covers, close = lo <= 0 <= hi, abs(b.mean() - a.mean()) <= PARITY_WITHIN * abs(a.mean())
         verdicts.append(covers and close)
         lines.append(f"| {name} | {a.mean():.0f} ± {a.std(ddof=1):.0f} | {b.mean():.0f} ± {b.std(ddof=1):.0f} | "
                      f"{b.mean() - a.mean():+.0f} [{lo:+.0f}, {hi:+.0f}] | {'yes' if covers else 'no'} | "

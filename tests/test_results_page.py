@@ -109,18 +109,17 @@ def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(resul
     assert "| no verdict yet: 3 of 5 seeds finished |" in page.read_text().split("## Precision")[1]
 
 
-@pytest.mark.parametrize("shift, words", [
-    (-800.0, "bf16 does not pass: the interval excludes 0 and the means differ by more than 10%"),
-    (-400.0, "bf16 does not pass: the means differ by more than 10%"),
+@pytest.mark.parametrize("fp32, shift, words", [
+    (SMSE, -800.0, "bf16 does not pass: the interval excludes 0 and the means differ by more than 10%"),
+    ([2000.0, 2600.0, 3600.0, 4600.0, 5200.0], -400.0, "bf16 does not pass: the means differ by more than 10%"),
 ])
-def test_the_parity_rule_fails_on_a_shift_or_a_wide_gap(shift, words):
+def test_the_parity_rule_fails_on_a_shift_or_a_wide_gap(fp32, shift, words):
     import pandas as pd
 
     from asymq.report.results import precision_checks
-    noisy = np.array([2000.0, 2600.0, 3600.0, 4600.0, 5200.0]) if shift == -400.0 else np.array(SMSE)
     arm = lambda precision, r: {"env": "hopper", "env_id": "Hopper-v4", "algo": "ddpg", "loss": "smse", "T": 3.0,  # noqa: E731
                                 "precision": precision, "method": f"smse {precision}", "n": 5, "returns": r,
                                 "mean": r.mean(), "std": r.std(ddof=1)}
-    table = pd.DataFrame([arm("fp32", noisy), arm("bf16", noisy + shift)])
+    table = pd.DataFrame([arm("fp32", np.array(fp32)), arm("bf16", np.array(fp32) + shift)])
     (check,) = precision_checks(table, {("hopper", "ddpg", "smse", "fp32"): 5, ("hopper", "ddpg", "smse", "bf16"): 5})
     assert check["verdict"] == words

@@ -219,26 +219,15 @@ def stage_jobs() -> dict[str, list[dict[str, str]]]:
     return out
 
 
-def stage_precision(stage: str) -> str:
-    """The precision a stage's preset trains at (its own ``precision:``, else its base's)."""
-    from omegaconf import OmegaConf
-
-    from asymq.campaign import CONF
-
-    for path in (CONF / f"{stage}.yaml", CONF / "_base.yaml"):
-        value = OmegaConf.load(path).get("precision")
-        if value is not None:
-            return str(value)
-    return "fp32"
-
-
 def planned_seeds() -> Planned:
     """How many seeds the campaign plans per (env, algo, loss, precision) cell."""
+    from asymq.config import option_value
+
     seeds: dict[tuple[str, str, str, str], set] = {}
     for stage, jobs in stage_jobs().items():
+        default = str(option_value("campaign", stage, "precision") or "fp32")  # the preset's, else its base's
         for j in jobs:
-            seeds.setdefault((j["env"], j["algo"], j["loss"], j.get("precision", stage_precision(stage))),
-                             set()).add(j["seed"])
+            seeds.setdefault((j["env"], j["algo"], j["loss"], j.get("precision", default)), set()).add(j["seed"])
     return {cell: len(s) for cell, s in seeds.items()}
 
 
