@@ -13,7 +13,8 @@ before its first checkpoint) and which are done.
 A finished run's small files — the resolved config (``.hydra/``), train.csv, eval.csv, bias.csv
 and summary.json — are copied into ``results/<stage>/<run>/``, to be committed; checkpoints and
 models stay in the campaign dir. On a fresh machine the committed copies are put back into the
-campaign dir first, so a finished run is never trained twice.
+campaign dir first, so a finished run is never trained twice. Where the unfinished runs stand when
+the runner stops (or after ``--collect-only``) goes to ``results/<stage>/standing.md``, for the page.
 """
 from __future__ import annotations
 
@@ -22,12 +23,14 @@ import os
 import shutil
 import subprocess
 import sys
+from datetime import datetime, timezone
 from pathlib import Path
 
 from asymq import checkpoint
 from asymq.recorder import read_summary
 
 CONF = Path(__file__).parent / "conf" / "campaign"
+STANDING = "standing.md"  # results/<stage>/standing.md: where the unfinished runs stood at the last stop
 SMALL_FILES = ("train.csv", "eval.csv", "bias.csv", "summary.json", ".hydra/config.yaml", ".hydra/overrides.yaml")
 
 
@@ -97,6 +100,13 @@ def describe(stage: str, stage_dir: Path) -> str:
     return f"campaign {stage} at {stage_dir}: " + "; ".join(parts) + "; runs without a dir start at step 0"
 
 
+def _where(run_dir: Path) -> tuple[str, int, int, int | None, float | None]:
+    """A run's status, steps done, total steps, the checkpoint a relaunch resumes from, last evaluation."""
+    s = read_summary(run_dir) or {}
+    return (s.get("status", "no summary"), s.get("step") or 0, s.get("total_steps") or 0,
+            s.get("checkpoint_step") if checkpoint.exists(run_dir) else None, s.get("final_eval_return"))
+
+
 def standing(stage: str, stage_dir: Path) -> str:
     """Where each run of a stage stands: status, steps, the checkpoint a relaunch resumes from, the
     last evaluation return (from summary.json, written at every evaluation and checkpoint)."""
@@ -104,13 +114,37 @@ def standing(stage: str, stage_dir: Path) -> str:
     lines = [f"campaign {stage} at {stage_dir}: " + (f"{sum(finished(d) for d in dirs)}/{len(dirs)} runs finished"
                                                      if dirs else "no run dirs (not started here)")]
     for d in dirs:
-        s = read_summary(d) or {}
-        ckpt = s.get("checkpoint_step") if checkpoint.exists(d) else None
-        last = s.get("final_eval_return")
-        lines.append(f"  {d.name}: {s.get('status', 'no summary')}, {s.get('step') or 0:,}/{s.get('total_steps') or 0:,} "
-                     f"steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
+        status, step, total, ckpt, last = _where(d)
+        lines.append(f"  {d.name}: {status}, {step:,}/{total:,} steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
                      + ("" if last is None else f", last evaluation {last:.1f}"))
     return "\n".join(lines)
+
+
+def write_standing(stage: str, stage_dir: Path, results: Path) -> Path | None:
+    """``results/<stage>/standing.md``: where the unfinished runs stood when the campaign stopped (the
+    results page shows it under the stage), so the next machine's user knows what a relaunch resumes.
+    Removed once every run dir is finished; nothing is written for a stage without run dirs here."""
+    path = results / STANDING
+    dirs = run_dirs(stage_dir)
+    open_ = [d for d in dirs if not finished(d)]
+    if not open_:
+        if dirs:
+            path.unlink(missing_ok=True)
+        return None
+    rows = []
+    for d in open_:
+        status, step, total, ckpt, last = _where(d)
+        rows.append(f"| {d.name} | {status} | {step:,} / {total:,} | "
+                    + (f"{ckpt:,}" if ckpt else "none: starts over") + " | "
+                    + ("–" if last is None else f"{last:.1f}") + " |")
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    results.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        f"Where the unfinished runs stood at {when}, when the campaign runner stopped or collected "
+        f"({len(dirs) - len(open_)} of {len(dirs)} run dirs finished). A relaunch on the same machine "
+        "resumes each from its checkpoint; on a fresh one they start over.\n\n"
+        "| run | status | steps | checkpoint | last evaluation |\n|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
             print(describe(stage, stage_dir), flush=True)
             status = subprocess.call([sys.executable, "-m", "asymq", f"campaign={stage}", *overrides], env=env)
         copied = collect(stage_dir, results)
+        write_standing(stage, stage_dir, results)
         done = sum(finished(d) for d in run_dirs(stage_dir))
         print(f"campaign {stage}: {done}/{len(run_dirs(stage_dir))} run dirs finished; copied {len(copied)} "
               f"into {results}" + (f" (sweep exit status {status})" if status else ""), flush=True)

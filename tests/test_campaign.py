@@ -66,6 +66,14 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
     standing = subprocess.run(runner(tmp_path, "tiny", "--status"), env=env(tmp_path), capture_output=True, text=True)
     assert standing.returncode == 0 and "0/4 runs finished" in standing.stdout, standing.stderr
     assert ", checkpoint " in standing.stdout  # the step a relaunch resumes from
+    collected = subprocess.run(runner(tmp_path, "tiny", "--collect-only"), env=env(tmp_path), capture_output=True,
+                               text=True)
+    assert collected.returncode == 0 and "copied 0 into" in collected.stdout, collected.stderr
+    written = (tmp_path / "results" / "tiny" / "standing.md").read_text()  # for the results page
+    rows = [line for line in written.splitlines() if line.startswith("| algo=")]
+    assert "0 of 4 run dirs finished" in written and len(rows) == len(list(stage.glob("*/.hydra")))
+    steps = [summary(d).get("checkpoint_step") for d in stage.glob("*/") if (d / "summary.json").exists()]
+    assert all(f"| {s:,} |" in written for s in steps if s)  # the step each resumes from
 
     again = subprocess.run(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), capture_output=True,
                            text=True, timeout=600)
@@ -80,6 +88,7 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
         assert {str(p.relative_to(copied)) for p in copied.rglob("*") if p.is_file()} == SMALL_FILES
         assert (copied / "eval.csv").read_bytes() == (run / "eval.csv").read_bytes()
     assert "copied 4 into" in again.stdout
+    assert not (results / "standing.md").exists()  # every run finished: nothing stands open
     standing = subprocess.run(runner(tmp_path, "tiny", "--status"), env=env(tmp_path), capture_output=True, text=True)
     assert "4/4 runs finished" in standing.stdout and standing.stdout.count(": finished, 2,000/2,000 steps") == 4
 

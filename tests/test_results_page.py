@@ -62,10 +62,12 @@ def test_a_cell_short_of_its_planned_seeds_gets_no_verdict_and_pack_sizes_follow
     s.update(members=3, wall_time_s=10.0, segments=[{**s["segments"][0], "members": 6},
                                                     {**s["segments"][0], "from_step": step * 6 // 10, "members": 3}])
     (run / "summary.json").write_text(json.dumps(s))
+    (results / "stage1" / "standing.md").write_text("Where the unfinished runs stood at 05:15 UTC: seeds 4-5.")
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     text = page.read_text()
     assert "| no verdict yet: 3 of 5 seeds finished |" in text
+    assert "Stage 1 ran on a 2-core VM.\n\nWhere the unfinished runs stood at 05:15 UTC" in text  # below the notes
     row = next(line for line in text.splitlines() if line.startswith("| stage1/mse_s1 |"))
     assert f"| {(6 * 0.6 + 3 * 0.4) * step / 10:.0f} | 6 → 3 |" in row  # member-steps/s weighted by steps
 

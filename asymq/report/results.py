@@ -13,7 +13,9 @@ replacement, ``REPS`` times, seeded: the page is the same on every regeneration)
   difference while holding 0 (the paper's effect is ruled out, no effect is not);
 - **inconclusive**: anything else (at this many seeds the data cannot tell).
 
-A stage's notes, hand-written in ``results/<stage>/notes.md``, are placed under its section.
+A stage's notes, hand-written in ``results/<stage>/notes.md``, are placed under its section, followed
+by ``standing.md``, where its unfinished runs stood when the campaign runner last stopped (written by
+``asymq.campaign``).
 """
 from __future__ import annotations
 
@@ -251,6 +253,8 @@ def campaign_plan(results: Path) -> list[list[str]]:
 
 def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     """Write the results page for the runs under ``results`` (the report's files in ``report_dir``)."""
+    from asymq.campaign import STANDING
+
     runs = load([results]) if any(results.glob("**/.hydra/config.yaml")) else None
     table = arms(runs) if runs is not None else pd.DataFrame()
     rel = lambda p: Path(p).resolve().relative_to(page.parent.resolve()).as_posix()  # noqa: E731
@@ -305,9 +309,9 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
         lines += [f"![{p.stem}]({rel(p)})" for p in figures] + [""]
     stages = sorted(p for p in results.iterdir() if p.is_dir()) if results.is_dir() else []
     for stage in stages:
-        notes = stage / "notes.md"
-        if notes.exists():
-            lines += [f"## {stage.name}: notes", "", notes.read_text().strip(), ""]
+        texts = [(stage / name).read_text().strip() for name in ("notes.md", STANDING) if (stage / name).exists()]
+        if texts:
+            lines += [f"## {stage.name}: notes", "", "\n\n".join(texts), ""]
     if runs is not None and len(runs.ok):
         header = ["run", "seed", "final return", "wall h", "env steps/s", "member-steps/s (pack)", "pack size",
                   "precision", "machine", "asymq commit"]
