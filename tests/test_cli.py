@@ -40,12 +40,13 @@ from conftest import SHORT, cli, summary, wandb_records
 def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
     if "device=cuda" in overrides and __import__("torch").cuda.is_available():
         pytest.skip("this machine has a GPU")
-    t0 = time.time()
     out = cli(f"hydra.run.dir={tmp_path / 'run'}", "env=hopper", *overrides, cwd=tmp_path, timeout=60)
     assert out.returncode != 0
-    assert time.time() - t0 < 10
     assert words in out.stderr, out.stderr
-    assert not (tmp_path / "run" / "train.csv").exists()
+    # it stopped before anything expensive: no env stepped, nothing trained, logged or checkpointed
+    made = [p.name for pattern in ("train.csv", "eval.csv", "summary.json", "*.pt", "wandb")
+            for p in (tmp_path / "run").glob(pattern)]
+    assert not made and "steps/s" not in out.stderr
 
 
 def test_headline_command_starts_with_the_paper_settings_and_a_progress_bar(tmp_path):

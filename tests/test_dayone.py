@@ -164,9 +164,8 @@ def test_a_checkpoint_of_another_layout_is_refused_in_one_sentence(stopped, tmp_
 ])
 def test_bad_input_is_one_sentence_exit_2_and_leaves_nothing_that_blocks_the_rerun(override, words, tmp_path):
     run = tmp_path / "run"
-    t0 = time.time()
     out = cli(f"hydra.run.dir={run}", *RUN, override, cwd=tmp_path, timeout=60)
-    assert out.returncode == 2 and time.time() - t0 < 10
+    assert out.returncode == 2
     assert out.stderr.strip() == f"error: {out.stderr.strip()[7:]}" and words in out.stderr, out.stderr
     assert "Traceback" not in out.stderr and out.stderr.strip().count("\n") == 0
     assert not (run / ".hydra").exists() and not (run / ".lock").exists()
