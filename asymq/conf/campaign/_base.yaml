@@ -6,7 +6,7 @@ defaults:
   - override /hydra/sweeper: union
   - override /launcher: packed
 
-precision: fp32            # bf16 did not match fp32's learning at 200k steps (docs/benchmarks.md#precision)
+precision: fp32            # stages 1, 1b, 4; stages 2 and 3 set bf16 (stage1_bf16 passed the parity rule)
 checkpoint_every: 50000    # at most 50k steps lost when the machine goes away
 
 hydra:

@@ -3,6 +3,8 @@
 # (paper Table 1: TD3 3.40, SAC-S 1.83 -> 3.21 x 10^3). SAC-S+SMSE uses Table 2's T = 5. The paper
 # has no TD3+SMSE; it runs at DDPG's Hopper temperature, T = 3, and is reported without a paper
 # number.
+# Trained at bf16: stage1_bf16 passed the learning-parity rule at 1M steps (bf16 3261 +- 146
+# against fp32 3263 +- 168 on Hopper, docs/results.md#precision-does-bf16-learn-as-fp32).
 # Run: scripts/campaign.sh stage3
 defaults:
   - _base
@@ -14,6 +16,7 @@ hydra:
     params:
       env: hopper
       seed: "1,2,3,4,5"
+      precision: bf16
     grids:
       - {algo: "td3,sac_s", loss: mse}
       - {algo: td3, loss: smse, loss.T: 3}

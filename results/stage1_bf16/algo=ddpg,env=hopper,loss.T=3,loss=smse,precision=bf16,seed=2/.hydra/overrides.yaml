@@ -1,0 +1,7 @@
+- env=hopper
+- algo=ddpg
+- loss=smse
+- loss.T=3
+- precision=bf16
+- seed=2
+- campaign=stage1_bf16
