@@ -120,7 +120,7 @@ def standing(stage: str, stage_dir: Path) -> str:
     return "\n".join(lines)
 
 
-def write_standing(stage: str, stage_dir: Path, results: Path) -> Path | None:
+def write_standing(stage_dir: Path, results: Path) -> Path | None:
     """``results/<stage>/standing.md``: where the unfinished runs stood when the campaign stopped (the
     results page shows it under the stage), so the next machine's user knows what a relaunch resumes.
     Removed once every run dir is finished; nothing is written for a stage without run dirs here."""
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
             print(describe(stage, stage_dir), flush=True)
             status = subprocess.call([sys.executable, "-m", "asymq", f"campaign={stage}", *overrides], env=env)
         copied = collect(stage_dir, results)
-        write_standing(stage, stage_dir, results)
+        write_standing(stage_dir, results)
         done = sum(finished(d) for d in run_dirs(stage_dir))
         print(f"campaign {stage}: {done}/{len(run_dirs(stage_dir))} run dirs finished; copied {len(copied)} "
               f"into {results}" + (f" (sweep exit status {status})" if status else ""), flush=True)
