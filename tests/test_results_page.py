@@ -18,6 +18,15 @@ MSE = [1500.0, 1700.0, 1900.0, 2100.0, 2300.0]      # mean 1900, std 316.23
 SMSE = [3300.0, 3500.0, 3600.0, 3700.0, 3900.0]     # mean 3600, std 223.61
 
 
+def as_campaign_run(d: Path, precision: str = "fp32") -> Path:
+    """What the recorder writes about where and how a campaign run trained: 1M steps in a pack of 5."""
+    s = json.loads((d / "summary.json").read_text())
+    s.update(step=1_000_000, total_steps=1_000_000, precision=precision, members=5,
+             segments=[{"from_step": 0, "commit": "a" * 40 + "+dirty", "machine": {"host": "vm", "cpu": "Xeon", "cores": 2}}])
+    (d / "summary.json").write_text(json.dumps(s))
+    return d
+
+
 @pytest.fixture
 def results(tmp_path) -> Path:
     root = tmp_path / "results" / "stage1"
@@ -25,11 +34,8 @@ def results(tmp_path) -> Path:
         write_run(root / f"mse_s{seed}", algo="ddpg", loss="mse", env="hopper", env_id="Hopper-v4", seed=seed, final=a)
         write_run(root / f"smse_s{seed}", algo="ddpg", loss="smse", env="hopper", env_id="Hopper-v4", seed=seed,
                   final=b, T=3.0)
-    for d in root.iterdir():  # what the recorder writes about where and how a run trained
-        s = json.loads((d / "summary.json").read_text())
-        s.update(precision="fp32", members=5, segments=[{"from_step": 0, "commit": "a" * 40 + "+dirty",
-                                                        "machine": {"host": "vm", "cpu": "Xeon", "cores": 2}}])
-        (d / "summary.json").write_text(json.dumps(s))
+    for d in root.iterdir():
+        as_campaign_run(d)
     (root / "notes.md").write_text("Stage 1 ran on a 2-core VM.")
     return tmp_path / "results"
 
@@ -39,14 +45,14 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
     assert report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)]) == 0
     text = page.read_text()
     rows = {line.split(" | ")[1]: line for line in text.splitlines() if line.startswith("| Hopper-v4 | ddpg")}
-    assert "| 5 | 1900 ± 316 | 1900 | 1.87 ± 0.33 (×10³) | 1577 ± 819 |" in rows["ddpg+mse"]   # mean ± ddof=1 std, IQM
-    assert "| 5 | 3600 ± 224 | 3600 | 3.59 ± 0.27 (×10³) | – |" in rows["ddpg+smse(T=3)"]
+    assert "| 5 | 1M | fp32 | 1900 ± 316 | 1900 | 1.87 ± 0.33 (×10³) | 1577 ± 819 |" in rows["ddpg+mse"]   # mean ± ddof=1 std, IQM
+    assert "| 5 | 1M | fp32 | 3600 ± 224 | 3600 | 3.59 ± 0.27 (×10³) | – |" in rows["ddpg+smse(T=3)"]
     diff, lo, hi = bootstrap_difference(np.array(MSE), np.array(SMSE))
     assert diff == pytest.approx(1700) and 0 < lo < 1700 < hi
     assert f"| 1700 [{lo:.0f}, {hi:.0f}] | 1900 → 3600 | 1720 | reproduced |" in text   # paper: 3590 − 1870
     assert "Stage 1 ran on a 2-core VM." in text
     assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | 10 | 10 |" in text
-    assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 0 | 1 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
+    assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 93 | 463 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
     assert "![curves_Hopper-v4](results/figures/curves_Hopper-v4.png)" in text
     report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)])
     assert page.read_text() == text  # the bootstrap is seeded: regenerating changes nothing
@@ -83,6 +89,18 @@ def test_verdicts(lo, hi, paper, words):
     assert verdict(lo, hi, paper, 5) == words
 
 
+SHORT = "1M of the paper's 5M steps"
+
+
+@pytest.mark.parametrize("lo, hi, paper, words", [
+    (0.1, 0.2, 0.38, f"reproduced at {SHORT}"),                                # no effect-size remark
+    (-0.9, -0.1, 0.38, f"not reproduced: the opposite direction at {SHORT}"),
+    (-0.1, 0.2, 0.38, f"inconclusive at 5 seeds and {SHORT}"),                  # 0.38 outside: not judged
+])
+def test_a_run_short_of_the_papers_budget_is_judged_by_direction_only(lo, hi, paper, words):
+    assert verdict(lo, hi, paper, 5, short_of=SHORT) == words
+
+
 BF16 = [3250.0, 3450.0, 3600.0, 3700.0, 3950.0]    # mean 3590, std 263.17
 
 
@@ -94,12 +112,12 @@ def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(resul
     for seed, b in enumerate(BF16, 1):
         run = write_run(results / "stage1_bf16" / f"smse_s{seed}", algo="ddpg", loss="smse", env="hopper",
                         env_id="Hopper-v4", seed=seed, final=b, T=3.0)
-        edit_config(run, lambda c: c.__setitem__("precision", "bf16"))
+        as_campaign_run(edit_config(run, lambda c: c.__setitem__("precision", "bf16")), "bf16")
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     text = page.read_text()
-    assert "| Hopper-v4 | ddpg+smse(T=3) [precision=bf16] | stage1_bf16 | 5 | 3590 ± 263 |" in text
-    assert "| Hopper-v4 | ddpg+smse(T=3) | stage1 | 5 | 3600 ± 224 |" in text          # stage 1's cell unchanged
+    assert "| Hopper-v4 | ddpg+smse(T=3) [precision=bf16] | stage1_bf16 | 5 | 1M | bf16 | 3590 ± 263 |" in text
+    assert "| Hopper-v4 | ddpg+smse(T=3) | stage1 | 5 | 1M | fp32 | 3600 ± 224 |" in text  # stage 1's cell unchanged
     assert "[precision=bf16] − ddpg+mse" not in text                                   # no cross-precision MSE cell
     diff, lo, hi = bootstrap_difference(np.array(SMSE), np.array(BF16))
     assert diff == pytest.approx(-10) and lo < 0 < hi
@@ -125,3 +143,19 @@ def test_the_parity_rule_fails_on_a_shift_or_a_wide_gap(fp32, shift, words):
     table = pd.DataFrame([arm("fp32", np.array(fp32)), arm("bf16", np.array(fp32) + shift)])
     (check,) = precision_checks(table, {("hopper", "ddpg", "smse", "fp32"): 5, ("hopper", "ddpg", "smse", "bf16"): 5})
     assert check["verdict"] == words
+
+
+def test_stage4_at_1m_of_minatars_5m_is_labelled_and_judged_by_direction(results, tmp_path):
+    """Stage 4 trains MinAtar Breakout for 1M of Table 4's 5M frames: the row says so, and the paper's
+    5M difference (17.53 − 17.15) is not held against a 1M interval."""
+    for seed, (a, b) in enumerate(zip([10.0, 11.0, 12.0, 13.0, 14.0], [10.5, 11.0, 12.5, 13.0, 14.5]), 1):
+        for loss, final, T in (("mse", a, None), ("smse", b, 20.0)):
+            as_campaign_run(write_run(results / "stage4" / f"{loss}_s{seed}", algo="dqn", loss=loss, T=T, family="minatar",
+                                      env="minatar_breakout", env_id="MinAtar/Breakout-v0", seed=seed, final=final))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    text = page.read_text()
+    assert "| MinAtar/Breakout-v0 | dqn+mse | stage4 | 5 | 1M | fp32 | 12.00 ± 1.58 | 12.00 | 17.15 ± 0.94 (at 5M) | – |" in text
+    row = next(line for line in text.splitlines() if line.startswith("| MinAtar/Breakout-v0 | dqn+smse(T=20) − dqn+mse"))
+    assert "| 0.3 [" in row  # 12.3 − 12.0; the interval holds 0 and the paper's 0.38, which is not judged at 1M
+    assert row.endswith("| 12.00 → 12.17 | 0.38 | inconclusive at 5 seeds and 1M of the paper's 5M steps |")

@@ -13,6 +13,9 @@ replacement, ``REPS`` times, seeded: the page is the same on every regeneration)
   difference while holding 0 (the paper's effect is ruled out, no effect is not);
 - **inconclusive**: anything else (at this many seeds the data cannot tell).
 
+Where the runs stop short of the paper's budget (stage 4 trains 1M of Table 4's 5M frames), only
+the direction is judged: reproduced or the opposite direction, else inconclusive.
+
 A stage's notes, hand-written in ``results/<stage>/notes.md``, are placed under its section, followed
 by ``standing.md``, where its unfinished runs stood when the campaign runner last stopped (written by
 ``asymq.campaign``).
@@ -66,17 +69,23 @@ def bootstrap_difference(a: np.ndarray, b: np.ndarray, reps: int = REPS, seed: i
     return float(b.mean() - a.mean()), float(lo), float(hi)
 
 
-def verdict(lo: float, hi: float, paper: float | None, n: int) -> str:
+def verdict(lo: float, hi: float, paper: float | None, n: int, short_of: str | None = None) -> str:
+    """``short_of``: where the runs stop short of the paper's budget (e.g. "1M of the paper's 5M
+    steps"). Then only the direction is judged: a difference measured earlier in training says
+    nothing about the size of the paper's."""
     if paper is None or paper == 0:
         return f"no paper number; the interval {'excludes' if lo > 0 or hi < 0 else 'holds'} 0"
+    at = f" at {short_of}" if short_of else ""
     side = math.copysign(1, paper)
     if (lo > 0 and side > 0) or (hi < 0 and side < 0):
-        return "reproduced" + ("" if lo <= paper <= hi else f" (a {'smaller' if abs(hi if side > 0 else lo) < abs(paper) else 'larger'} effect than the paper's)")
+        size = "" if short_of or lo <= paper <= hi else \
+            f" (a {'smaller' if abs(hi if side > 0 else lo) < abs(paper) else 'larger'} effect than the paper's)"
+        return "reproduced" + size + at
     if lo > 0 or hi < 0:
-        return "not reproduced: the opposite direction"
-    if not lo <= paper <= hi:
+        return "not reproduced: the opposite direction" + at
+    if not short_of and not lo <= paper <= hi:
         return "not reproduced: the paper's difference lies outside the interval"
-    return f"inconclusive at {n} seeds"
+    return f"inconclusive at {n} seeds" + (f" and {short_of}" if short_of else "")
 
 
 def _fmt(mean_std: tuple[float, float] | None) -> str:
@@ -85,6 +94,15 @@ def _fmt(mean_std: tuple[float, float] | None) -> str:
 
 def paper_of(env: str, algo: str, loss: str) -> tuple[float, float] | None:
     return PAPER.get((env, algo, loss)) or PAPER_MINATAR.get((env, algo, loss))
+
+
+def paper_steps(env: str, algo: str) -> int:
+    """The budget of the paper's number: Table 4 (MinAtar) at 5M frames, Table 1 at 1M steps."""
+    return 5_000_000 if any(k[:2] == (env, algo) for k in PAPER_MINATAR) else 1_000_000
+
+
+def millions(steps: int) -> str:
+    return f"{steps / 1e6:g}M"
 
 
 def _paper(mean_std: tuple[float, float] | None) -> str:
@@ -107,8 +125,8 @@ def arms(runs) -> pd.DataFrame:
         rows.append({"stage": ", ".join(sorted(set(g.stage))), "env": env, "env_id": g.env_id.iloc[0], "algo": algo,
                      "loss": loss, "T": g["T"].iloc[0], "precision": precision, "method": method, "n": len(r),
                      "seeds": sorted(int(s) for s in g.seed),
-                     "returns": r, "mean": r.mean(), "std": r.std(ddof=1) if len(r) > 1 else math.nan,
-                     "iqm": iqm(r)})
+                     "steps": int(g.step.max()), "returns": r, "mean": r.mean(),
+                     "std": r.std(ddof=1) if len(r) > 1 else math.nan, "iqm": iqm(r)})
     return pd.DataFrame(rows)
 
 
@@ -135,9 +153,11 @@ def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         paper = p_arm[0] - p_base[0] if p_arm and p_base else None
         n = min(arm.n, base.n)
         due = _due(planned, arm, base)
+        steps, full = min(arm.steps, base.steps), paper_steps(arm.env, arm.algo)
+        short_of = f"{millions(steps)} of the paper's {millions(full)} steps" if steps < full else None
         out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
                     "iqm": (base.iqm, arm.iqm), "paper": paper, "n": n,
-                    "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else verdict(lo, hi, paper, n)})
+                    "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else verdict(lo, hi, paper, n, short_of)})
     return out
 
 
@@ -271,8 +291,9 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     if table.empty:
         lines += ["No finished run yet.", ""]
     else:
-        header = ["env", "method", "stage", "seeds", "asymq", "asymq IQM", "paper (Table 1)", "CleanRL"]
-        rows = [[r.env_id, r.method, r.stage, str(r.n), _fmt((r["mean"], r["std"])), num(r.iqm),
+        header = ["env", "method", "stage", "seeds", "steps", "precision", "asymq", "asymq IQM", "paper (Table 1; Table 4)",
+                  "CleanRL"]
+        rows = [[r.env_id, r.method, r.stage, str(r.n), millions(r.steps), r.precision, _fmt((r["mean"], r["std"])), num(r.iqm),
                  _paper(paper_of(r.env, r.algo, r.loss)), _fmt(CLEANRL.get((r.env, r.algo)) if r.loss == "mse" else None)]
                 for _, r in table.iterrows()]
         lines += ["## Final returns", "", table_md(header, rows),
@@ -290,7 +311,8 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
             lines += ["## Against MSE", "", table_md(header, rows),
                       "Verdicts, once every planned seed of both arms has finished: *reproduced* when the interval "
                       "excludes 0 on the paper's side; *not reproduced* when it excludes 0 on the other side, or holds 0 "
-                      "and excludes the paper's difference; else *inconclusive*.", ""]
+                      "and excludes the paper's difference; else *inconclusive*. Where the runs stop short of the "
+                      "paper's budget (stage 4: 1M of Table 4's 5M frames), only the direction is judged.", ""]
         checks = precision_checks(table, planned_seeds())
         if checks:
             header = ["env", "difference", "fp32", "other precision", "difference (95% bootstrap CI)", "relative", "verdict"]
