@@ -1,7 +1,7 @@
 """The results campaign: long preset sweeps that outlive any one machine session.
 
     python -m asymq.campaign stage1 [stage1b ...] [overrides ...]      (scripts/campaign.sh)
-    python -m asymq.campaign stage1 --status                          (where each run stands)
+    python -m asymq.campaign stage1 --status                          (where each run stands, how fast it goes)
 
 Each stage is a preset of ``conf/campaign/`` (``python -m asymq campaign=<stage>``). Its run directories live at
 one fixed path outside the work tree, ``$ASYMQ_CAMPAIGN_DIR/<stage>`` (default
@@ -19,10 +19,13 @@ the runner stops (or after ``--collect-only``) goes to ``results/<stage>/standin
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import shutil
+import statistics
 import subprocess
 import sys
+from collections import deque
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -107,16 +110,35 @@ def _where(run_dir: Path) -> tuple[str, int, int, int | None, float | None]:
             s.get("checkpoint_step") if checkpoint.exists(run_dir) else None, s.get("final_eval_return"))
 
 
+PACE_ROWS = 20  # train.csv rows (1,000 steps each by default) that --status's recent speed is read from
+
+
+def pace(run_dir: Path) -> float | None:
+    """A run's recent env steps/s: the median of train.csv's ``sps`` over its last ``PACE_ROWS`` rows."""
+    path = run_dir / "train.csv"
+    if not path.exists():
+        return None
+    with path.open() as f:
+        rows = deque(csv.DictReader(f), maxlen=PACE_ROWS)
+    sps = [float(r["sps"]) for r in rows if r.get("sps") not in (None, "", "nan")]
+    return statistics.median(sps) if sps else None
+
+
 def standing(stage: str, stage_dir: Path) -> str:
     """Where each run of a stage stands: status, steps, the checkpoint a relaunch resumes from, the
-    last evaluation return (from summary.json, written at every evaluation and checkpoint)."""
+    last evaluation return (from summary.json, written at every evaluation and checkpoint) and, for
+    an unfinished run, its recent speed and the hours left at that speed (a pack's speed changes
+    when the launcher re-splits it, so this is a guide, not a promise)."""
     dirs = run_dirs(stage_dir)
     lines = [f"campaign {stage} at {stage_dir}: " + (f"{sum(finished(d) for d in dirs)}/{len(dirs)} runs finished"
                                                      if dirs else "no run dirs (not started here)")]
     for d in dirs:
         status, step, total, ckpt, last = _where(d)
         lines.append(f"  {d.name}: {status}, {step:,}/{total:,} steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
-                     + ("" if last is None else f", last evaluation {last:.1f}"))
+                     + ("" if last is None else f", last evaluation {last:.1f}")
+                     + ("" if status == "finished" or not (sps := pace(d)) else
+                        f"; {sps:.0f} steps/s over its last {PACE_ROWS} logged rows, about "
+                        f"{(total - step) / sps / 3600:.1f} h left at that speed"))
     return "\n".join(lines)
 
 

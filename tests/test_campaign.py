@@ -113,3 +113,19 @@ def test_an_unknown_stage_is_one_sentence(tmp_path):
                          text=True, timeout=60)
     assert out.returncode == 2 and "unknown campaign stage stage9; choose from" in out.stderr
     assert not (tmp_path / "campaign").exists()
+
+
+def test_status_gives_an_unfinished_runs_recent_speed_and_the_hours_left_at_it(tmp_path):
+    """--status reads the median sps of train.csv's last rows (older, slower rows do not count)."""
+    import json
+
+    run = tmp_path / "stage" / "seed=1"
+    (run / ".hydra").mkdir(parents=True)
+    (run / ".hydra" / "config.yaml").write_text("seed: 1\n")
+    (run / "summary.json").write_text(json.dumps({"status": "running", "step": 100_000, "total_steps": 1_000_000}))
+    sps = [10.0] * 30 + [100.0] * campaign.PACE_ROWS  # a slow stretch long ago, then 100 steps/s
+    (run / "train.csv").write_text("step,sps\n" + "".join(f"{1000 * (i + 1)},{s}\n" for i, s in enumerate(sps)))
+    line = campaign.standing("stage", tmp_path / "stage").splitlines()[1]
+    assert line.endswith(f"100 steps/s over its last {campaign.PACE_ROWS} logged rows, about 2.5 h left at that speed")
+    (run / "summary.json").write_text(json.dumps({"status": "finished", "step": 1_000_000, "total_steps": 1_000_000}))
+    assert "steps/s" not in campaign.standing("stage", tmp_path / "stage")
