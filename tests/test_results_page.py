@@ -51,7 +51,7 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
     assert diff == pytest.approx(1700) and 0 < lo < 1700 < hi
     assert f"| 1700 [{lo:.0f}, {hi:.0f}] | 1900 → 3600 | 1720 | reproduced |" in text   # paper: 3590 − 1870
     assert "Stage 1 ran on a 2-core VM." in text
-    assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | 10 | 10 |" in text
+    assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | fp32 | 10 | 10 |" in text
     assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 93 | 463 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
     assert "![curves_Hopper-v4](results/figures/curves_Hopper-v4.png)" in text
     report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)])

@@ -228,34 +228,35 @@ def table_md(header: list[str], rows: list[list[str]]) -> str:
 
 
 def stage_jobs() -> dict[str, list[dict[str, str]]]:
-    """Each campaign stage's jobs (its preset's grids expanded), as {key: value} overrides."""
+    """Each campaign stage's jobs (its preset's grids expanded), as {key: value} overrides; every job
+    names its precision (the sweep's, else the preset's, else its base's)."""
     from omegaconf import OmegaConf
 
     from asymq.campaign import CONF, stages
+    from asymq.config import option_value
     from hydra_plugins.asymq_plugins.union_sweeper import expand
 
     out = {}
     for stage in (s for s in stages() if s != "tiny"):
         sweeper = OmegaConf.load(CONF / f"{stage}.yaml").hydra.sweeper
-        out[stage] = [dict(o.split("=", 1) for o in job) for job in expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])]
+        precision = str(option_value("campaign", stage, "precision") or "fp32")
+        out[stage] = [{"precision": precision, **dict(o.split("=", 1) for o in job)}
+                      for job in expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])]
     return out
 
 
 def planned_seeds() -> Planned:
     """How many seeds the campaign plans per (env, algo, loss, precision) cell."""
-    from asymq.config import option_value
-
     seeds: dict[tuple[str, str, str, str], set] = {}
-    for stage, jobs in stage_jobs().items():
-        default = str(option_value("campaign", stage, "precision") or "fp32")  # the preset's, else its base's
+    for jobs in stage_jobs().values():
         for j in jobs:
-            seeds.setdefault((j["env"], j["algo"], j["loss"], j.get("precision", default)), set()).add(j["seed"])
+            seeds.setdefault((j["env"], j["algo"], j["loss"], j["precision"]), set()).add(j["seed"])
     return {cell: len(s) for cell, s in seeds.items()}
 
 
 def campaign_plan(results: Path) -> list[list[str]]:
-    """Per stage of conf/campaign: what it runs (its preset's first comment line), how many runs,
-    how many of them results/ holds finished, and the paper's numbers for its cells."""
+    """Per stage of conf/campaign: what it runs (its preset's first comment line), at what precision,
+    how many runs, how many of them results/ holds finished, and the paper's numbers for its cells."""
     from asymq.campaign import CONF
 
     rows = []
@@ -267,7 +268,8 @@ def campaign_plan(results: Path) -> list[list[str]]:
         done = [p for p in (results / stage).glob("*/summary.json")
                 if (read_summary(p.parent) or {}).get("status") == "finished"]
         paper = "; ".join(f"{a}+{l}: {_paper(paper_of(e, a, l))}" for e, a, l in cells if paper_of(e, a, l))
-        rows.append([stage, what, str(len(jobs)), str(len(done)), paper or "–"])
+        precision = ", ".join(sorted({j["precision"] for j in jobs}))
+        rows.append([stage, what, precision, str(len(jobs)), str(len(done)), paper or "–"])
     return rows
 
 
@@ -284,7 +286,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
              "Final return = the last evaluation (10 episodes, deterministic policy) after the run's budget; "
              "mean ± sample std over seeds 1–5 (fixed in the presets; no run is left out or rerun). The paper "
              "ran the -v3 envs (mujoco-py); asymq runs -v4 (same dynamics, gymnasium's MuJoCo bindings).", ""]
-    lines += ["## The campaign", "", table_md(["stage", "what", "runs", "finished", "paper (Table 1 on -v3; Table 4)"],
+    lines += ["## The campaign", "", table_md(["stage", "what", "precision", "runs", "finished", "paper (Table 1 on -v3; Table 4)"],
                                              campaign_plan(results)),
               "Each stage runs 1M steps per run, checkpointed every 50k, in a fixed dir outside the work tree; "
               "`scripts/campaign.sh STAGE` resumes what is unfinished and copies finished runs here.", ""]

@@ -5,6 +5,8 @@
 # number.
 # Trained at bf16: stage1_bf16 passed the learning-parity rule at 1M steps (bf16 3261 +- 146
 # against fp32 3263 +- 168 on Hopper, docs/results.md#precision-does-bf16-learn-as-fp32).
+# That test ran DDPG; TD3 and SAC-S share its MLPs and its bf16 scheme (their output layers,
+# SAC's mean and log-std heads among them, stay fp32), but their own parity is not measured.
 # Run: scripts/campaign.sh stage3
 defaults:
   - _base
