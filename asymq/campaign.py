@@ -156,16 +156,19 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
     rows = []
     for d in open_:
         status, step, total, ckpt, last = _where(d)
+        sps = pace(d)
         rows.append(f"| {d.name} | {status} | {step:,} / {total:,} | "
                     + (f"{ckpt:,}" if ckpt else "none: starts over") + " | "
-                    + ("–" if last is None else f"{last:.1f}") + " |")
+                    + ("–" if last is None else f"{last:.1f}") + " | "
+                    + ("–" if not sps else f"{sps:.0f} ({(total - step) / sps / 3600:.1f} h left)") + " |")
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     results.mkdir(parents=True, exist_ok=True)
     path.write_text(
         f"Where the unfinished runs stood at {when}, when the campaign runner stopped or collected "
         f"({len(dirs) - len(open_)} of {len(dirs)} run dirs finished). A relaunch on the same machine "
         "resumes each from its checkpoint; on a fresh one they start over.\n\n"
-        "| run | status | steps | checkpoint | last evaluation |\n|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+        f"| run | status | steps | checkpoint | last evaluation | steps/s, last {PACE_ROWS} rows |\n"
+        "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
     return path
 
 

@@ -127,5 +127,7 @@ def test_status_gives_an_unfinished_runs_recent_speed_and_the_hours_left_at_it(t
     (run / "train.csv").write_text("step,sps\n" + "".join(f"{1000 * (i + 1)},{s}\n" for i, s in enumerate(sps)))
     line = campaign.standing("stage", tmp_path / "stage").splitlines()[1]
     assert line.endswith(f"100 steps/s over its last {campaign.PACE_ROWS} logged rows, about 2.5 h left at that speed")
+    written = campaign.write_standing(tmp_path / "stage", tmp_path / "results").read_text()  # the page's copy
+    assert "| seed=1 | running | 100,000 / 1,000,000 | none: starts over | – | 100 (2.5 h left) |" in written
     (run / "summary.json").write_text(json.dumps({"status": "finished", "step": 1_000_000, "total_steps": 1_000_000}))
     assert "steps/s" not in campaign.standing("stage", tmp_path / "stage")
