@@ -113,15 +113,17 @@ def _where(run_dir: Path) -> tuple[str, int, int, int | None, float | None]:
 PACE_ROWS = 20  # train.csv rows (1,000 steps each by default) that --status's recent speed is read from
 
 
-def pace(run_dir: Path) -> float | None:
-    """A run's recent env steps/s: the median of train.csv's ``sps`` over its last ``PACE_ROWS`` rows."""
+def pace(run_dir: Path, steps_left: int) -> tuple[float, float] | None:
+    """A run's recent env steps/s (the median of train.csv's ``sps`` over its last ``PACE_ROWS``
+    rows) and the hours its ``steps_left`` take at that speed; None before it has logged."""
     path = run_dir / "train.csv"
     if not path.exists():
         return None
     with path.open() as f:
         rows = deque(csv.DictReader(f), maxlen=PACE_ROWS)
     sps = [float(r["sps"]) for r in rows if r.get("sps") not in (None, "", "nan")]
-    return statistics.median(sps) if sps else None
+    speed = statistics.median(sps) if sps else 0.0
+    return (speed, steps_left / speed / 3600) if speed > 0 else None
 
 
 def standing(stage: str, stage_dir: Path) -> str:
@@ -136,9 +138,9 @@ def standing(stage: str, stage_dir: Path) -> str:
         status, step, total, ckpt, last = _where(d)
         lines.append(f"  {d.name}: {status}, {step:,}/{total:,} steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
                      + ("" if last is None else f", last evaluation {last:.1f}")
-                     + ("" if status == "finished" or not (sps := pace(d)) else
-                        f"; {sps:.0f} steps/s over its last {PACE_ROWS} logged rows, about "
-                        f"{(total - step) / sps / 3600:.1f} h left at that speed"))
+                     + ("" if status == "finished" or not (p := pace(d, total - step)) else
+                        f"; {p[0]:.0f} steps/s over its last {PACE_ROWS} logged rows, about "
+                        f"{p[1]:.1f} h left at that speed"))
     return "\n".join(lines)
 
 
@@ -156,11 +158,11 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
     rows = []
     for d in open_:
         status, step, total, ckpt, last = _where(d)
-        sps = pace(d)
+        p = pace(d, total - step)
         rows.append(f"| {d.name} | {status} | {step:,} / {total:,} | "
                     + (f"{ckpt:,}" if ckpt else "none: starts over") + " | "
                     + ("–" if last is None else f"{last:.1f}") + " | "
-                    + ("–" if not sps else f"{sps:.0f} ({(total - step) / sps / 3600:.1f} h left)") + " |")
+                    + ("–" if not p else f"{p[0]:.0f} ({p[1]:.1f} h left)") + " |")
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     results.mkdir(parents=True, exist_ok=True)
     path.write_text(

@@ -19,7 +19,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.ticker import FuncFormatter, NullLocator  # noqa: E402
 
 from asymq.report.runs import Runs, with_labels  # noqa: E402
-from asymq.report.tables import learning_curves, t_text  # noqa: E402
+from asymq.report.tables import learning_curves, steps_label, t_text  # noqa: E402
 
 Result = tuple[list[Path], list[str]]
 
@@ -28,17 +28,12 @@ def _slug(s: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in s).strip("_")
 
 
-def _steps(x: float, _: object = None) -> str:
-    """A step count as a short tick label: 0, 250k, 1M, 1.5M."""
-    return f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"
-
-
 def _save(fig: plt.Figure, path: Path) -> Path:
     """Save as PNG; every axis of environment steps gets short tick labels (250k, 1M)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     for ax in fig.axes:
         if ax.get_xlabel() == "environment steps":
-            ax.xaxis.set_major_formatter(FuncFormatter(_steps))
+            ax.xaxis.set_major_formatter(FuncFormatter(steps_label))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

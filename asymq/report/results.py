@@ -31,7 +31,7 @@ import pandas as pd
 from asymq.recorder import read_summary
 from asymq.report.iqm import iqm
 from asymq.report.runs import load
-from asymq.report.tables import num
+from asymq.report.tables import num, steps_label
 
 REPS = 10_000
 # Paper Table 1 (the paper ran -v3; x 10^3 there): (env, algo, loss) -> (mean, std) over 5 seeds.
@@ -101,10 +101,6 @@ def paper_steps(env: str, algo: str) -> int:
     return 5_000_000 if any(k[:2] == (env, algo) for k in PAPER_MINATAR) else 1_000_000
 
 
-def millions(steps: int) -> str:
-    return f"{steps / 1e6:g}M"
-
-
 def _paper(mean_std: tuple[float, float] | None) -> str:
     """A paper cell as the paper prints it (Table 1 in thousands)."""
     if mean_std is None:
@@ -154,7 +150,7 @@ def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         n = min(arm.n, base.n)
         due = _due(planned, arm, base)
         steps, full = min(arm.steps, base.steps), paper_steps(arm.env, arm.algo)
-        short_of = f"{millions(steps)} of the paper's {millions(full)} steps" if steps < full else None
+        short_of = f"{steps_label(steps)} of the paper's {steps_label(full)} steps" if steps < full else None
         out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
                     "iqm": (base.iqm, arm.iqm), "paper": paper, "n": n,
                     "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else verdict(lo, hi, paper, n, short_of)})
@@ -295,7 +291,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     else:
         header = ["env", "method", "stage", "seeds", "steps", "precision", "asymq", "asymq IQM", "paper (Table 1; Table 4)",
                   "CleanRL"]
-        rows = [[r.env_id, r.method, r.stage, str(r.n), millions(r.steps), r.precision, _fmt((r["mean"], r["std"])), num(r.iqm),
+        rows = [[r.env_id, r.method, r.stage, str(r.n), steps_label(r.steps), r.precision, _fmt((r["mean"], r["std"])), num(r.iqm),
                  _paper(paper_of(r.env, r.algo, r.loss)), _fmt(CLEANRL.get((r.env, r.algo)) if r.loss == "mse" else None)]
                 for _, r in table.iterrows()]
         lines += ["## Final returns", "", table_md(header, rows),

@@ -53,6 +53,11 @@ def num(x: float, ref: float | None = None) -> str:
     return f"{x:.0f}" if r >= 100 else f"{x:.2f}" if r >= 1 else f"{x:.3g}"
 
 
+def steps_label(x: float, _: object = None) -> str:
+    """A step count, short: 0, 250k, 1M, 1.5M (also the figures' tick formatter)."""
+    return f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"
+
+
 def mean_std(m: float, s: float) -> str:
     return num(m) if math.isnan(s) else f"{num(m)} ± {num(s, m)}"
 
