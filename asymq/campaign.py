@@ -126,6 +126,14 @@ def pace(run_dir: Path, steps_left: int) -> tuple[float, float] | None:
     return (speed, steps_left / speed / 3600) if speed > 0 else None
 
 
+def _age(run_dir: Path) -> str:
+    """How long ago summary.json was written, for a run whose summary says "running": a run killed
+    without a signal it can catch (SIGKILL, the machine's end) keeps that status, so its age tells a
+    live run (written at every evaluation: a minute or two) from a dead one."""
+    minutes = (datetime.now().timestamp() - (run_dir / "summary.json").stat().st_mtime) / 60
+    return f"{minutes:.0f} min" if minutes < 120 else f"{minutes / 60:.1f} h"
+
+
 def standing(stage: str, stage_dir: Path) -> str:
     """Where each run of a stage stands: status, steps, the checkpoint a relaunch resumes from, the
     last evaluation return (from summary.json, written at every evaluation and checkpoint) and, for
@@ -136,6 +144,8 @@ def standing(stage: str, stage_dir: Path) -> str:
                                                      if dirs else "no run dirs (not started here)")]
     for d in dirs:
         status, step, total, ckpt, last = _where(d)
+        if status == "running":
+            status = f"running (summary written {_age(d)} ago)"
         lines.append(f"  {d.name}: {status}, {step:,}/{total:,} steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
                      + ("" if last is None else f", last evaluation {last:.1f}")
                      + ("" if status == "finished" or not (p := pace(d, total - step)) else

@@ -125,7 +125,10 @@ def test_status_gives_an_unfinished_runs_recent_speed_and_the_hours_left_at_it(t
     (run / "summary.json").write_text(json.dumps({"status": "running", "step": 100_000, "total_steps": 1_000_000}))
     sps = [10.0] * 30 + [100.0] * campaign.PACE_ROWS  # a slow stretch long ago, then 100 steps/s
     (run / "train.csv").write_text("step,sps\n" + "".join(f"{1000 * (i + 1)},{s}\n" for i, s in enumerate(sps)))
+    three_hours_ago = time.time() - 3 * 3600  # a run killed by SIGKILL keeps "running": its summary's age tells
+    os.utime(run / "summary.json", (three_hours_ago, three_hours_ago))
     line = campaign.standing("stage", tmp_path / "stage").splitlines()[1]
+    assert "seed=1: running (summary written 3.0 h ago), 100,000/1,000,000 steps" in line
     assert line.endswith(f"100 steps/s over its last {campaign.PACE_ROWS} logged rows, about 2.5 h left at that speed")
     written = campaign.write_standing(tmp_path / "stage", tmp_path / "results").read_text()  # the page's copy
     assert "| seed=1 | running | 100,000 / 1,000,000 | none: starts over | – | 100 (2.5 h left) |" in written
