@@ -44,12 +44,14 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
     page = tmp_path / "docs" / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)]) == 0
     text = page.read_text()
-    rows = {line.split(" | ")[1]: line for line in text.splitlines() if line.startswith("| Hopper-v4 | ddpg")}
+    rows = {line.split(" | ")[1]: line for line in text.splitlines() if line.startswith("| Hopper-v4 | ddpg")
+            and "| 1M |" in line}  # the final-returns table
     assert "| 5 | 1M | fp32 | 1900 ± 316 | 1900 | 1.87 ± 0.33 (×10³) | 1577 ± 819 |" in rows["ddpg+mse"]   # mean ± ddof=1 std, IQM
     assert "| 5 | 1M | fp32 | 3600 ± 224 | 3600 | 3.59 ± 0.27 (×10³) | – |" in rows["ddpg+smse(T=3)"]
     diff, lo, hi = bootstrap_difference(np.array(MSE), np.array(SMSE))
     assert diff == pytest.approx(1700) and 0 < lo < 1700 < hi
     assert f"| 1700 [{lo:.0f}, {hi:.0f}] | 1900 → 3600 | 1720 | reproduced |" in text   # paper: 3590 − 1870
+    assert "| Hopper-v4 | ddpg+mse | stage1 | 1500 | 1700 | 1900 | 2100 | 2300 |" in text  # every seed's return
     assert "Stage 1 ran on a 2-core VM." in text
     assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | fp32 | 10 | 10 |" in text
     assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 93 | 463 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
@@ -73,6 +75,7 @@ def test_a_cell_short_of_its_planned_seeds_gets_no_verdict_and_pack_sizes_follow
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     text = page.read_text()
     assert "| no verdict yet: 3 of 5 seeds finished |" in text
+    assert "| Hopper-v4 | ddpg+smse(T=3) | stage1 | 3300 | 3500 | 3600 | – | – |" in text  # the seeds not in yet
     assert "Stage 1 ran on a 2-core VM.\n\nWhere the unfinished runs stood at 05:15 UTC" in text  # below the notes
     row = next(line for line in text.splitlines() if line.startswith("| stage1/mse_s1 |"))
     assert f"| {(6 * 0.6 + 3 * 0.4) * step / 10:.0f} | 6 → 3 |" in row  # member-steps/s weighted by steps

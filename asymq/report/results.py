@@ -189,6 +189,18 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
     return out
 
 
+def seed_rows(runs) -> tuple[list[str], list[list[str]]]:
+    """Every finished run's final return, one row per arm (env, method, stage) and a column per seed,
+    so no seed's number needs copying by hand into a stage's notes."""
+    ok = runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
+    seeds = sorted(set(ok.seed))
+    rows = []
+    for (env_id, method, stage), g in ok.groupby(["env_id", "method", "stage"], sort=True):
+        by_seed = dict(zip(g.seed, g.final_return))
+        rows.append([env_id, method, stage, *(num(by_seed[k]) if k in by_seed else "–" for k in seeds)])
+    return ["env", "method", "stage", *(f"seed {k}" for k in seeds)], rows
+
+
 def short_commit(commit: str | None) -> str:
     """A commit as 12 hex digits, keeping the ``+dirty`` mark of uncommitted changes."""
     return "?" if not commit else commit[:12] + ("+dirty" if commit.endswith("+dirty") else "")
@@ -300,6 +312,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                   f"paper report deterministic evaluations. Its [SAC]({CLEANRL_PAGES[2]}) page gives only -v2 "
                   "returns, of a SAC with two critics (asymq's `sac_d`, not stage 3's single-critic SAC-S): "
                   + ", ".join(f"{env} {_fmt(v)}" for env, v in CLEANRL_SAC_V2.items()) + ".", ""]
+        lines += ["Every seed's final return (a seed not finished yet: –):", "", table_md(*seed_rows(runs))]
         comps = comparisons(table, planned_seeds())
         if comps:
             header = ["env", "difference", "asymq (95% bootstrap CI)", "IQM (MSE → loss)", "paper", "verdict"]
