@@ -1,0 +1,7 @@
+- env=hopper
+- algo=ddpg
+- loss=smse_star
+- seed=2
+- bias.points=10
+- bias.pairs=1000
+- campaign=stage1b

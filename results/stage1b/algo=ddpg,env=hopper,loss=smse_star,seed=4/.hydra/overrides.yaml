@@ -1,0 +1,5 @@
+- env=hopper
+- algo=ddpg
+- loss=smse_star
+- seed=4
+- campaign=stage1b

@@ -1,0 +1,5 @@
+- env=hopper
+- algo=ddpg
+- loss=smse_star
+- seed=5
+- campaign=stage1b
