@@ -132,6 +132,29 @@ def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(resul
     assert "| no verdict yet: 3 of 5 seeds finished |" in page.read_text().split("## Precision")[1]
 
 
+def test_ddpg_with_an_asymmetric_loss_is_set_against_td3_at_its_precision(results, tmp_path):
+    """The paper's headline (DDPG+SMSE comparable with TD3): stage 3's TD3 arm against stage 1's
+    DDPG arms of the same precision, the bootstrap interval, and the match verdict."""
+    td3 = [2900.0, 3100.0, 3400.0, 3700.0, 3900.0]  # mean 3400: DDPG+SMSE (3600) − TD3 = +200
+    for seed, r in enumerate(td3, 1):
+        as_campaign_run(write_run(results / "stage3" / f"td3_s{seed}", algo="td3", loss="mse", env="hopper",
+                                  env_id="Hopper-v4", seed=seed, final=r))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    text = page.read_text().split("## One critic against TD3's two")[1].split("\n## ")[0]
+    diff, lo, hi = bootstrap_difference(np.array(td3), np.array(SMSE))
+    assert diff == pytest.approx(200) and lo < 0 < hi
+    assert (f"| Hopper-v4 | ddpg+smse(T=3) − td3+mse | 3400 → 3600 | 200 [{lo:.0f}, {hi:.0f}] | 190 | "
+            "comparable: the interval holds 0 |") in text                  # paper: 3590 − 3400
+    assert "ddpg+mse − td3" not in text                                    # only asymmetric DDPG arms
+
+
+@pytest.mark.parametrize("lo, hi, words", [(50, 400, "above TD3"), (-400, -50, "below TD3"), (-50, 400, "comparable")])
+def test_match_verdicts(lo, hi, words):
+    from asymq.report.results import match_verdict
+    assert match_verdict(lo, hi).startswith(words)
+
+
 @pytest.mark.parametrize("fp32, shift, words", [
     (SMSE, -800.0, "bf16 does not pass: the interval excludes 0 and the means differ by more than 10%"),
     ([2000.0, 2600.0, 3600.0, 4600.0, 5200.0], -400.0, "bf16 does not pass: the means differ by more than 10%"),

@@ -16,6 +16,10 @@ replacement, ``REPS`` times, seeded: the page is the same on every regeneration)
 Where the runs stop short of the paper's budget (stage 4 trains 1M of Table 4's 5M frames), only
 the direction is judged: reproduced or the opposite direction, else inconclusive.
 
+The paper's headline claim, DDPG with an asymmetric loss (one critic) comparable with TD3 (two),
+gets its own table: each such DDPG arm against TD3 with MSE on the same env and precision, with the
+same interval, judged *comparable* (it holds 0), *above* or *below* (it excludes 0).
+
 A stage's notes, hand-written in ``results/<stage>/notes.md``, are placed under its section, followed
 by ``standing.md``, where its unfinished runs stood when the campaign runner last stopped (written by
 ``asymq.campaign``).
@@ -154,6 +158,36 @@ def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
                     "iqm": (base.iqm, arm.iqm), "paper": paper, "n": n,
                     "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else verdict(lo, hi, paper, n, short_of)})
+    return out
+
+
+def match_verdict(lo: float, hi: float) -> str:
+    """The paper's headline claim is a match, not a win: DDPG with one critic and an asymmetric loss
+    is "comparable with" TD3's two critics (Table 1 gives DDPG+SMSE 3.59 against TD3 3.40 on Hopper)."""
+    if lo > 0:
+        return "above TD3: the interval excludes 0"
+    if hi < 0:
+        return "below TD3: the interval excludes 0"
+    return "comparable: the interval holds 0"
+
+
+def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
+    """The paper's headline: each DDPG arm with an asymmetric loss (one critic) against TD3 with MSE
+    (two critics, clipped double Q) on the same env and precision, judged by ``match_verdict`` once
+    every planned seed of both arms is in."""
+    out, planned = [], planned or {}
+    for _, arm in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows():
+        base = table[(table.env == arm.env) & (table.algo == "td3") & (table.loss == "mse")
+                     & (table.precision == arm.precision)]
+        if base.empty:
+            continue
+        base = base.iloc[0]
+        diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
+        p_arm, p_base = paper_of(arm.env, "ddpg", arm.loss), paper_of(arm.env, "td3", "mse")
+        n, due = min(arm.n, base.n), _due(planned, arm, base)
+        out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
+                    "means": (base["mean"], arm["mean"]), "paper": p_arm[0] - p_base[0] if p_arm and p_base else None,
+                    "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else match_verdict(lo, hi)})
     return out
 
 
@@ -324,6 +358,17 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                       "excludes 0 on the paper's side; *not reproduced* when it excludes 0 on the other side, or holds 0 "
                       "and excludes the paper's difference; else *inconclusive*. Where the runs stop short of the "
                       "paper's budget (stage 4: 1M of Table 4's 5M frames), only the direction is judged.", ""]
+        matches = against_td3(table, planned_seeds())
+        if matches:
+            header = ["env", "difference", "means (TD3 → DDPG)", "asymq (95% bootstrap CI)", "paper", "verdict"]
+            rows = [[m["env_id"], m["vs"], f"{num(m['means'][0])} → {num(m['means'][1])}",
+                     f"{num(m['diff'])} [{num(m['lo'], m['diff'])}, {num(m['hi'], m['diff'])}]",
+                     "–" if m["paper"] is None else num(m["paper"]), m["verdict"]] for m in matches]
+            lines += ["## One critic against TD3's two", "", table_md(header, rows),
+                      "The paper's headline claim: DDPG with an asymmetric loss and one critic performs comparably with "
+                      "TD3, which trains two critics and takes the smaller target (Table 1). *Comparable* when the "
+                      "interval holds 0 (at 5 seeds this rules out only large gaps); *above* or *below* when it excludes "
+                      "0. Each DDPG arm is set against TD3 at the same precision.", ""]
         checks = precision_checks(table, planned_seeds())
         if checks:
             header = ["env", "difference", "fp32", "other precision", "difference (95% bootstrap CI)", "relative", "verdict"]
