@@ -114,11 +114,15 @@ def _paper(mean_std: tuple[float, float] | None) -> str:
     return f"{mean_std[0] / 1000:.2f} ± {mean_std[1] / 1000:.2f} (×10³)"
 
 
+def _finished(runs) -> pd.DataFrame:
+    """The finished runs, each with its stage (the name of its run dir's parent) and an int seed."""
+    return runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
+
+
 def arms(runs) -> pd.DataFrame:
     """One row per (env, algo, loss, precision, method) of finished runs: their stages, seeds, returns,
     mean ± std, IQM."""
-    ok = runs.ok.copy()
-    ok["stage"] = [Path(d).parent.name for d in ok.run_dir]
+    ok = _finished(runs)
     rows = []
     for (env, algo, loss, precision, method), g in ok.groupby(["env", "algo", "loss", "precision", "method"], sort=True):
         r = g.final_return.to_numpy(float)
@@ -138,6 +142,21 @@ def _due(planned: Planned, *arms: pd.Series) -> int:
     return min(planned.get((a.env, a.algo, a.loss, a.precision), 0) for a in arms)
 
 
+def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
+    """``arm`` − ``base``: the difference of their means, its bootstrap interval, and
+    ``judge(diff, lo, hi, n)`` once every planned seed of both arms is in (else "no verdict yet")."""
+    diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
+    n, due = min(arm.n, base.n), _due(planned, arm, base)
+    return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi, "n": n,
+            "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else judge(diff, lo, hi, n)}
+
+
+def _paper_difference(env: str, arm: tuple[str, str], base: tuple[str, str]) -> float | None:
+    """The paper's mean of (algo, loss) ``arm`` minus that of ``base`` on ``env``, where it gives both."""
+    p_arm, p_base = paper_of(env, *arm), paper_of(env, *base)
+    return p_arm[0] - p_base[0] if p_arm and p_base else None
+
+
 def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
     """Each non-MSE arm against the MSE arm of its env, algo and precision. ``planned``: the seeds
     the campaign plans per cell; a cell with fewer finished gets no verdict yet."""
@@ -148,16 +167,11 @@ def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         if base.empty:
             continue
         base = base.iloc[0]
-        diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
-        p_arm, p_base = paper_of(arm.env, arm.algo, arm.loss), paper_of(arm.env, arm.algo, "mse")
-        paper = p_arm[0] - p_base[0] if p_arm and p_base else None
-        n = min(arm.n, base.n)
-        due = _due(planned, arm, base)
+        paper = _paper_difference(arm.env, (arm.algo, arm.loss), (arm.algo, "mse"))
         steps, full = min(arm.steps, base.steps), paper_steps(arm.env, arm.algo)
         short_of = f"{steps_label(steps)} of the paper's {steps_label(full)} steps" if steps < full else None
-        out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
-                    "iqm": (base.iqm, arm.iqm), "paper": paper, "n": n,
-                    "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else verdict(lo, hi, paper, n, short_of)})
+        out.append({**_versus(arm, base, planned, lambda d, lo, hi, n: verdict(lo, hi, paper, n, short_of)),
+                    "iqm": (base.iqm, arm.iqm), "paper": paper})
     return out
 
 
@@ -182,12 +196,9 @@ def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         if base.empty:
             continue
         base = base.iloc[0]
-        diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
-        p_arm, p_base = paper_of(arm.env, "ddpg", arm.loss), paper_of(arm.env, "td3", "mse")
-        n, due = min(arm.n, base.n), _due(planned, arm, base)
-        out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi,
-                    "means": (base["mean"], arm["mean"]), "paper": p_arm[0] - p_base[0] if p_arm and p_base else None,
-                    "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else match_verdict(lo, hi)})
+        out.append({**_versus(arm, base, planned, lambda d, lo, hi, n: match_verdict(lo, hi)),
+                    "means": (base["mean"], arm["mean"]),
+                    "paper": _paper_difference(arm.env, ("ddpg", arm.loss), ("td3", "mse"))})
     return out
 
 
@@ -205,28 +216,26 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
         if base.empty:
             continue
         base = base.iloc[0]
-        diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
-        rel = diff / abs(base["mean"]) if base["mean"] else math.nan
-        n, due = min(arm.n, base.n), _due(planned, arm, base)
-        holds, close = lo <= 0 <= hi, abs(rel) <= PARITY_WITHIN
-        if n < due:
-            words = f"no verdict yet: {n} of {due} seeds finished"
-        elif holds and close:
-            words = f"{arm.precision} learns as fp32: the interval holds 0 and the means are within {PARITY_WITHIN:.0%}"
-        else:
-            words = f"{arm.precision} does not pass: " + " and ".join(
-                w for w, bad in (("the interval excludes 0", not holds),
-                                 (f"the means differ by more than {PARITY_WITHIN:.0%}", not close)) if bad)
-        out.append({"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "fp32": (base["mean"], base["std"]),
-                    "other": (arm["mean"], arm["std"]), "diff": diff, "lo": lo, "hi": hi, "rel": rel, "n": n,
-                    "verdict": words})
+        relative = lambda d: d / abs(base["mean"]) if base["mean"] else math.nan  # noqa: E731
+        c = _versus(arm, base, planned, lambda d, lo, hi, n: parity_verdict(arm.precision, relative(d), lo, hi))
+        out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]), "rel": relative(c["diff"])})
     return out
+
+
+def parity_verdict(precision: str, rel: float, lo: float, hi: float) -> str:
+    """The parity rule: the interval of other − fp32 holds 0 and the means are within ``PARITY_WITHIN``."""
+    holds, close = lo <= 0 <= hi, abs(rel) <= PARITY_WITHIN
+    if holds and close:
+        return f"{precision} learns as fp32: the interval holds 0 and the means are within {PARITY_WITHIN:.0%}"
+    return f"{precision} does not pass: " + " and ".join(
+        w for w, bad in (("the interval excludes 0", not holds),
+                         (f"the means differ by more than {PARITY_WITHIN:.0%}", not close)) if bad)
 
 
 def seed_rows(runs) -> tuple[list[str], list[list[str]]]:
     """Every finished run's final return, one row per arm (env, method, stage) and a column per seed,
     so no seed's number needs copying by hand into a stage's notes."""
-    ok = runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
+    ok = _finished(runs)
     seeds = sorted(set(ok.seed))
     rows = []
     for (env_id, method, stage), g in ok.groupby(["env_id", "method", "stage"], sort=True):
