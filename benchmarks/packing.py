@@ -35,8 +35,13 @@ from pathlib import Path
 HERE = Path(__file__).parent
 
 
-def worker(kind: str, members: int, threads: int, steps: int, warmup: int, precision: str = "fp32") -> dict:
-    """One measurement in this process (torch not imported yet)."""
+DEFAULT_ARM = "algo=ddpg loss=smse env=hopper"  # each member then gets its own T from [3, 5, 10, 20, 50]
+
+
+def worker(kind: str, members: int, threads: int, steps: int, warmup: int, precision: str = "fp32",
+           arm: str = DEFAULT_ARM) -> dict:
+    """One measurement in this process (torch not imported yet). ``arm``: the runs' overrides
+    (benchmarks/campaign_pace.py passes a campaign stage's); the members are seeds 1..members."""
     import resource
 
     import torch
@@ -53,7 +58,8 @@ def worker(kind: str, members: int, threads: int, steps: int, warmup: int, preci
         from asymq.train import train
         log_every = max(steps // 10, 50)
         with tempfile.TemporaryDirectory() as tmp:
-            cfgs = [compose(["algo=ddpg", "loss=smse", "env=hopper", f"seed={s + 1}", f"loss.T={[3, 5, 10, 20, 50][s % 5]}",
+            mixed_t = arm == DEFAULT_ARM
+            cfgs = [compose([*arm.split(), f"seed={s + 1}", *([f"loss.T={[3, 5, 10, 20, 50][s % 5]}"] if mixed_t else []),
                              f"total_steps={warmup + steps}", f"algo.learning_starts={warmup}",
                              f"eval_every={warmup + steps}", "eval_episodes=1", f"log_every={log_every}",
                              "device=cpu", f"threads={threads or 1}", "checkpoint_every=100000000",
@@ -68,8 +74,8 @@ def worker(kind: str, members: int, threads: int, steps: int, warmup: int, preci
 
 
 def spawn(kind: str, members: int, threads: int, steps: int, warmup: int, env: dict,
-          precision: str = "fp32") -> subprocess.Popen:
-    cmd = [sys.executable, __file__, "--worker", kind, str(members), str(threads), str(steps), str(warmup), precision]
+          precision: str = "fp32", arm: str = DEFAULT_ARM) -> subprocess.Popen:
+    cmd = [sys.executable, __file__, "--worker", kind, str(members), str(threads), str(steps), str(warmup), precision, arm]
     return subprocess.Popen(cmd, env={**os.environ, **env}, stdout=subprocess.PIPE, text=True)
 
 
@@ -90,11 +96,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--packs", default="1,2,5,10")
     parser.add_argument("--threads-rows", action="store_true", help="add the 2-thread / OMP wait-policy rows")
-    parser.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
+    parser.add_argument("--worker", nargs=7, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        kind, members, threads, steps, warmup, precision = args.worker
-        print(json.dumps(worker(kind, int(members), int(threads), int(steps), int(warmup), precision)))
+        kind, members, threads, steps, warmup, precision, arm = args.worker
+        print(json.dumps(worker(kind, int(members), int(threads), int(steps), int(warmup), precision, arm)))
         return
     packs = [int(n) for n in args.packs.split(",")]
     # (label, kind, members, threads, env, processes side by side, precision)
