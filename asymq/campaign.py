@@ -30,7 +30,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from asymq import checkpoint
-from asymq.recorder import read_summary
+from asymq.recorder import EMULATED_BF16, cpu_name, native_bf16, read_summary
 
 CONF = Path(__file__).parent / "conf" / "campaign"
 STANDING = "standing.md"  # results/<stage>/standing.md: where the unfinished runs stood at the last stop
@@ -43,6 +43,24 @@ def campaign_dir() -> Path:
 
 def stages() -> list[str]:
     return sorted(p.stem for p in CONF.glob("*.yaml") if not p.stem.startswith("_"))
+
+
+def stage_jobs(names: list[str] | None = None) -> dict[str, list[dict[str, str]]]:
+    """Each campaign stage's jobs (its preset's grids expanded; all stages but ``tiny`` unless
+    ``names``), as {key: value} overrides; every job names its precision (the sweep's, else the
+    preset's, else its base's)."""
+    from omegaconf import OmegaConf
+
+    from asymq.config import option_value
+    from hydra_plugins.asymq_plugins.union_sweeper import expand
+
+    out = {}
+    for stage in names or [s for s in stages() if s != "tiny"]:
+        sweeper = OmegaConf.load(CONF / f"{stage}.yaml").hydra.sweeper
+        precision = str(option_value("campaign", stage, "precision") or "fp32")
+        out[stage] = [{"precision": precision, **dict(o.split("=", 1) for o in job)}
+                      for job in expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])]
+    return out
 
 
 def run_dirs(stage_dir: Path) -> list[Path]:
@@ -184,6 +202,21 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
     return path
 
 
+def given(overrides: list[str], key: str) -> str | None:
+    values = [o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0].lstrip("+") == key]
+    return values[-1] if values else None
+
+
+def slow_bf16(names: list[str], overrides: list[str]) -> list[str]:
+    """The stages that would train bf16 on a CPU that emulates it (none on CUDA, or where the CPU's
+    flags can't be read)."""
+    if (given(overrides, "device") or "cpu") == "cuda" or native_bf16() is not False:
+        return []
+    return [stage for stage, jobs in stage_jobs(names).items()
+            if (given(overrides, "precision") or "") == "bf16"
+            or not given(overrides, "precision") and any(j["precision"] == "bf16" for j in jobs)]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m asymq.campaign", description=__doc__.split("\n\n")[0])
     parser.add_argument("args", nargs="+", help="stages (" + ", ".join(stages()) + "), then Hydra overrides (k=v)")
@@ -191,6 +224,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="where finished runs' small files go (default: ./results)")
     parser.add_argument("--collect-only", action="store_true", help="copy finished runs into --results, train nothing")
     parser.add_argument("--status", action="store_true", help="say where each run stands, train nothing")
+    parser.add_argument("--allow-slow-bf16", action="store_true",
+                        help="train a bf16 stage even on a CPU without bf16 instructions (several times slower)")
     ns = parser.parse_args(argv)
     names = [a for a in ns.args if "=" not in a]
     overrides = [a for a in ns.args if "=" in a]
@@ -202,6 +237,13 @@ def main(argv: list[str] | None = None) -> int:
     if ns.status:
         print("\n".join(standing(stage, campaign_dir() / stage) for stage in names))
         return 0
+    slow = [] if ns.collect_only or ns.allow_slow_bf16 else slow_bf16(names, overrides)
+    if slow:
+        one = len(slow) == 1
+        print(f"error: campaign {', '.join(slow)} {'trains' if one else 'train'} at precision=bf16, and "
+              f"{EMULATED_BF16.format(cpu=cpu_name())}; run {'it' if one else 'them'} on a CPU with AMX-BF16 or "
+              "AVX512-BF16, or pass --allow-slow-bf16 to train here anyway.", file=sys.stderr)
+        return 2
     env = {**os.environ, "ASYMQ_CAMPAIGN_DIR": str(campaign_dir())}
     status = 0
     for stage in names:

@@ -60,15 +60,47 @@ def source_commit() -> str | None:
     return head + ("+dirty" if dirty else "")
 
 
+def cpuinfo(text: str | None = None) -> dict[str, str]:
+    """The first value of each field of /proc/cpuinfo (or of ``text``); empty where it can't be read."""
+    if text is None:
+        try:
+            text = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return {}
+    fields: dict[str, str] = {}
+    for line in text.splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields.setdefault(key.strip(), value.strip())
+    return fields
+
+
+def cpu_name() -> str:
+    return cpuinfo().get("model name") or platform.processor() or "unknown CPU"
+
+
+BF16_FLAGS = ("amx_bf16", "avx512_bf16", "bf16")  # x86 AMX and AVX-512 (cpuinfo "flags"); Arm ("Features")
+
+
+def native_bf16(text: str | None = None) -> bool | None:
+    """Whether this CPU has bf16 matrix instructions (x86: AMX-BF16 or AVX512-BF16; Arm: BF16), by
+    /proc/cpuinfo's flags (or ``text``'s); None where they can't be read. Without them oneDNN emulates
+    bf16, and ``precision=bf16`` trains several times slower than fp32
+    (docs/benchmarks.md#bf16-without-bf16-instructions)."""
+    info = cpuinfo(text)
+    flags = info.get("flags", info.get("Features"))
+    return None if flags is None else any(f in flags.split() for f in BF16_FLAGS)
+
+
+EMULATED_BF16 = ("this CPU ({cpu}) has neither AMX-BF16 nor AVX512-BF16 (no amx_bf16 or avx512_bf16 among "
+                 "lscpu's flags), so bf16 matmuls run emulated: DDPG on Hopper trains about 6x slower at bf16 "
+                 "than at fp32 on such a CPU (docs/benchmarks.md#bf16-without-bf16-instructions)")
+
+
 def machine() -> dict[str, Any]:
     """Where a segment of a run trained: host, CPU model, usable cores."""
-    cpu = platform.processor()
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return {"host": platform.node(), "cpu": cpu, "cores": cores}
+    return {"host": platform.node(), "cpu": cpu_name(), "cores": cores}
 
 
 def wandb_run_id(run_dir: Path) -> str:

@@ -26,7 +26,7 @@ from asymq.agents.base import Agent
 from asymq.buffer import ReplayBuffer
 from asymq.losses import CriticLoss, MixedLoss
 from asymq.nets import PRECISIONS, set_precision
-from asymq.recorder import DamagedFile, Recorder, read_summary
+from asymq.recorder import EMULATED_BF16, DamagedFile, Recorder, cpu_name, native_bf16, read_summary
 from asymq.trainer import Trainer
 
 log = logging.getLogger("asymq")
@@ -333,10 +333,14 @@ def make_agent(cfg: DictConfig, spec: envs.EnvSpec, loss: CriticLoss, seeds: lis
 def set_numerics(cfg: DictConfig, device: torch.device) -> None:
     """Process-wide settings of the run (config.yaml's ``precision`` and ``threads``): intra-op
     threads; on CPU, denormals flushed to zero (Adam's second moments of dead units decay into
-    denormals, which x86 handles slowly); on CUDA, TF32 for fp32 matmuls."""
+    denormals, which x86 handles slowly), and a warning where bf16 is asked of a CPU that emulates
+    it; on CUDA, TF32 for fp32 matmuls."""
     torch.set_num_threads(int(cfg.threads))
     if device.type == "cpu":
         torch.set_flush_denormal(True)
+        if cfg.precision == "bf16" and native_bf16() is False:
+            log.warning("precision=bf16 is slow here: %s. precision=fp32 trains faster on this machine.",
+                        EMULATED_BF16.format(cpu=cpu_name()))
     else:
         torch.set_float32_matmul_precision("high")
 

@@ -11,7 +11,8 @@ import torch
 from asymq.buffer import Batch
 from asymq.config import compose
 from asymq.nets import EnsembleConv2d, EnsembleLinear
-from asymq.train import ConfigError, build_loss, make_agent, train, validate
+from asymq.recorder import native_bf16
+from asymq.train import ConfigError, build_loss, make_agent, set_numerics, train, validate
 from asymq import envs
 
 from conftest import short_cfg, summary, without_timing
@@ -109,3 +110,28 @@ def test_bf16_and_fp32_runs_differ_but_stay_close(tmp_path):
 def test_unknown_precision_is_one_sentence_naming_the_choices(bad):
     with pytest.raises(ConfigError, match=r"precision must be fp32 or bf16 \(got " + bad):
         validate(compose(["env=pendulum", f"precision={bad}"]))
+
+
+XEON_AMX = ("processor\t: 0\nmodel name\t: Intel(R) Xeon(R) Platinum 8480+\n"
+            "flags\t\t: fpu sse2 avx2 avx512f avx512bw avx512_bf16 amx_bf16 amx_tile\n\n"
+            "processor\t: 1\nmodel name\t: Intel(R) Xeon(R) Platinum 8480+\nflags\t\t: fpu\n")
+EPYC_ZEN1 = "processor\t: 0\nmodel name\t: AMD EPYC 7551\nflags\t\t: fpu sse2 avx avx2 fma\n"
+
+
+def test_native_bf16_reads_the_cpus_own_flags():
+    assert native_bf16(XEON_AMX) is True  # the first processor's flags count
+    assert native_bf16(EPYC_ZEN1) is False
+    assert native_bf16("flags\t: fpu avx512f avx512bw avx512_vnni\n") is False  # AVX-512 without its BF16 part
+    assert native_bf16("processor\t: 0\nFeatures\t: fp asimd sve bf16 i8mm\n") is True  # Arm
+    assert native_bf16("") is None  # unreadable: no claim either way
+
+
+@pytest.mark.parametrize("precision,native,warned", [("bf16", False, True), ("bf16", True, False),
+                                                     ("bf16", None, False), ("fp32", False, False)])
+def test_bf16_on_a_cpu_that_emulates_it_warns_with_the_fix(precision, native, warned, monkeypatch, caplog):
+    monkeypatch.setattr("asymq.train.native_bf16", lambda: native)
+    set_numerics(compose(["env=pendulum", f"precision={precision}"]), torch.device("cpu"))
+    slow = [r.getMessage() for r in caplog.records if "precision=bf16 is slow here" in r.getMessage()]
+    assert bool(slow) == warned
+    if warned:
+        assert "neither AMX-BF16 nor AVX512-BF16" in slow[0] and slow[0].endswith("precision=fp32 trains faster on this machine.")

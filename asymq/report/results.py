@@ -278,27 +278,11 @@ def table_md(header: list[str], rows: list[list[str]]) -> str:
                       *["| " + " | ".join(r) + " |" for r in rows]]) + "\n"
 
 
-def stage_jobs() -> dict[str, list[dict[str, str]]]:
-    """Each campaign stage's jobs (its preset's grids expanded), as {key: value} overrides; every job
-    names its precision (the sweep's, else the preset's, else its base's)."""
-    from omegaconf import OmegaConf
-
-    from asymq.campaign import CONF, stages
-    from asymq.config import option_value
-    from hydra_plugins.asymq_plugins.union_sweeper import expand
-
-    out = {}
-    for stage in (s for s in stages() if s != "tiny"):
-        sweeper = OmegaConf.load(CONF / f"{stage}.yaml").hydra.sweeper
-        precision = str(option_value("campaign", stage, "precision") or "fp32")
-        out[stage] = [{"precision": precision, **dict(o.split("=", 1) for o in job)}
-                      for job in expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])]
-    return out
-
-
 def planned_seeds() -> Planned:
     """How many seeds the campaign plans per (env, algo, loss, precision) cell."""
     seeds: dict[tuple[str, str, str, str], set] = {}
+    from asymq.campaign import stage_jobs
+
     for jobs in stage_jobs().values():
         for j in jobs:
             seeds.setdefault((j["env"], j["algo"], j["loss"], j["precision"]), set()).add(j["seed"])
@@ -308,7 +292,7 @@ def planned_seeds() -> Planned:
 def campaign_plan(results: Path) -> list[list[str]]:
     """Per stage of conf/campaign: what it runs (its preset's first comment line), at what precision,
     how many runs, how many of them results/ holds finished, and the paper's numbers for its cells."""
-    from asymq.campaign import CONF
+    from asymq.campaign import CONF, stage_jobs
 
     rows = []
     for stage, jobs in stage_jobs().items():
