@@ -82,8 +82,9 @@ def test_bf16_end_to_end(overrides, tmp_run):
 @pytest.mark.parametrize("algo", ["td3", "sac_d"])
 def test_bf16_population_member_matches_lone_run_bit_for_bit(algo, tmp_path):
     """At bf16 too, a member's numbers do not depend on its mates: the CPU's bf16 batched matmul runs
-    each member's matrices alone, so the match is exact (rtol = atol = 0), with K = 2 critics."""
-    cfgs = [short_cfg(f"algo={algo}", "loss=smse", f"seed={s}", f"loss.T={T}", "precision=bf16")
+    each member's matrices alone, so the match is exact (rtol = atol = 0), with K = 2 critics. 100
+    updates are enough for an exact match to mean something, and cheap where bf16 is emulated."""
+    cfgs = [short_cfg(f"algo={algo}", "loss=smse", f"seed={s}", f"loss.T={T}", "precision=bf16", "total_steps=300")
             for s, T in ((1, 3), (2, 20), (3, -5))]
     dirs = [tmp_path / f"pop{i}" for i in range(3)]
     results = train(cfgs, dirs)

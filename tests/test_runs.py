@@ -129,9 +129,9 @@ def test_population_member_matches_lone_run(tmp_path):
 def test_mixed_loss_population_members_match_lone_runs(precision, tmp_path):
     """One population of five losses (a Table-1 row): each member's files equal its lone run's, bit
     for bit, at fp32 and at bf16 (the bf16 batched matmuls also run one kernel per member on CPU),
-    and SMSE*'s T, EBR and the loss columns are its own."""
+    and SMSE*'s T, EBR and the loss columns are its own, over 100 updates (cheap where bf16 is emulated)."""
     losses = ["mse", "smse", "smse_star", "l1", "l2"]
-    cfgs = [short_cfg("algo=ddpg", f"loss={loss}", f"seed={i + 1}", f"precision={precision}")
+    cfgs = [short_cfg("algo=ddpg", f"loss={loss}", f"seed={i + 1}", f"precision={precision}", "total_steps=300")
             for i, loss in enumerate(losses)]
     pop_dirs = [tmp_path / f"pop_{loss}" for loss in losses]
     results = train(cfgs, pop_dirs)
