@@ -203,7 +203,8 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
 
 
 def given(overrides: list[str], key: str) -> str | None:
-    values = [o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0].lstrip("+") == key]
+    """The value the command line gives ``key`` (the last one wins, as in Hydra); None if none."""
+    values = [value for k, _, value in (o.lstrip("+").partition("=") for o in overrides) if k == key]
     return values[-1] if values else None
 
 
@@ -212,9 +213,9 @@ def slow_bf16(names: list[str], overrides: list[str]) -> list[str]:
     flags can't be read)."""
     if (given(overrides, "device") or "cpu") == "cuda" or native_bf16() is not False:
         return []
+    forced = given(overrides, "precision")  # the command line's precision wins over the stage's
     return [stage for stage, jobs in stage_jobs(names).items()
-            if (given(overrides, "precision") or "") == "bf16"
-            or not given(overrides, "precision") and any(j["precision"] == "bf16" for j in jobs)]
+            if "bf16" in ({forced} if forced else {j["precision"] for j in jobs})]
 
 
 def main(argv: list[str] | None = None) -> int:

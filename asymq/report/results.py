@@ -280,9 +280,9 @@ def table_md(header: list[str], rows: list[list[str]]) -> str:
 
 def planned_seeds() -> Planned:
     """How many seeds the campaign plans per (env, algo, loss, precision) cell."""
-    seeds: dict[tuple[str, str, str, str], set] = {}
     from asymq.campaign import stage_jobs
 
+    seeds: dict[tuple[str, str, str, str], set] = {}
     for jobs in stage_jobs().values():
         for j in jobs:
             seeds.setdefault((j["env"], j["algo"], j["loss"], j["precision"]), set()).add(j["seed"])
