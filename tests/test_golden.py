@@ -1,17 +1,20 @@
 """Golden runs: three short runs whose train.csv, eval.csv and final weights were committed in
-tests/golden/ before a refactor; the same runs now must match them exactly (timing columns aside).
-A change of behaviour fails here; a deliberate one rewrites them with
+tests/golden/<cpu>/ before a refactor; the same runs now must match them exactly (timing columns
+aside). A change of behaviour fails here; a deliberate one rewrites them with
 
     ASYMQ_WRITE_GOLDEN=1 python -m pytest tests/test_golden.py
 
-Floating-point kernels differ between CPU models, so the comparison holds on the CPU model that
-wrote the files (recorded beside them); elsewhere it is skipped, saying so.
+Floating-point kernels differ between CPU models, so each CPU model keeps its own files, in a
+folder named after it (`intel-r-xeon-r-processor`, `amd-epyc`); on a CPU without a folder the
+comparison is skipped, saying so. Write a new CPU's files only at a commit whose behaviour a
+recorded CPU has just confirmed, and name that commit (it is written into model.json).
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -19,7 +22,7 @@ import pytest
 import torch
 
 from asymq.config import compose
-from asymq.recorder import TIMING_COLUMNS, machine
+from asymq.recorder import TIMING_COLUMNS, machine, source_commit
 from asymq.train import train
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -40,6 +43,11 @@ def fingerprint(model: Path) -> dict[str, str]:
     return {k: hashlib.sha256(v.contiguous().numpy().tobytes()).hexdigest() for k, v in sorted(state.items())}
 
 
+def cpu_folder(cpu: str) -> str:
+    """The folder of a CPU model's files: its name in lower case, runs of other characters as "-"."""
+    return re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-")
+
+
 def csv_without_timing(path: Path) -> pd.DataFrame:
     df = pd.read_csv(path)
     return df.drop(columns=[c for c in TIMING_COLUMNS if c in df.columns])
@@ -47,12 +55,11 @@ def csv_without_timing(path: Path) -> pd.DataFrame:
 
 @pytest.mark.parametrize("name", sorted(RUNS))
 def test_golden_run_is_unchanged(name, tmp_path):
-    golden = GOLDEN / name
     cpu = machine()["cpu"]
-    if not WRITE:
-        recorded = json.loads((golden / "model.json").read_text())["cpu"]
-        if recorded != cpu:
-            pytest.skip(f"golden files were written on {recorded!r}; this CPU is {cpu!r}")
+    golden = GOLDEN / cpu_folder(cpu) / name
+    if not WRITE and not golden.exists():
+        recorded = sorted(p.name for p in GOLDEN.iterdir() if p.is_dir())
+        pytest.skip(f"no golden files for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
     run = tmp_path / name
     [final] = train([compose([*RUNS[name], "seed=1", "device=cpu", "checkpoint_every=100000"])], [run])
     assert final is not None
@@ -60,7 +67,8 @@ def test_golden_run_is_unchanged(name, tmp_path):
         golden.mkdir(parents=True, exist_ok=True)
         for csv in ("train.csv", "eval.csv"):
             csv_without_timing(run / csv).to_csv(golden / csv, index=False)
-        (golden / "model.json").write_text(json.dumps({"cpu": cpu, "tensors": fingerprint(run / "model.pt")}, indent=1))
+        (golden / "model.json").write_text(json.dumps({"cpu": cpu, "commit": source_commit(), "tensors": fingerprint(run / "model.pt")},
+                                                    indent=1))
         return
     for csv in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(csv_without_timing(run / csv), pd.read_csv(golden / csv), check_exact=True)
