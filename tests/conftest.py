@@ -14,10 +14,20 @@ from asymq.recorder import TIMING_COLUMNS, read_summary
 
 os.environ.setdefault("WANDB_MODE", "disabled")
 SHORT = ["debug=tiny"]  # conf/debug/tiny.yaml: Pendulum, 500 steps, evaluations at 250 and 500
+# The tests' continuous-control networks: 64-64, not the paper's 256-256. What the tests check (the
+# equations, the files, resume, member independence) does not depend on the width, and a 64-wide
+# update costs a fraction of a 256-wide one, most of all where bf16 is emulated. Golden runs and
+# the benchmarks keep the paper's networks.
+SMALL_NETS = "algo.hidden=[64,64]"
 
 
 def short_cfg(*overrides: str):
-    return compose([*SHORT, *overrides])
+    """A debug=tiny run with ``overrides``; actor-critic agents get SMALL_NETS unless ``overrides``
+    name algo.hidden (DQN's networks come from its env family and stay as they are)."""
+    cfg = compose([*SHORT, *overrides])
+    if "families" in cfg.algo or any(o.startswith("algo.hidden=") for o in overrides):
+        return cfg
+    return compose([*SHORT, SMALL_NETS, *overrides])
 
 
 def cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -19,7 +19,7 @@ import pytest
 import wandb
 
 from asymq.recorder import wandb_history
-from conftest import SHORT, cli, summary, wandb_records
+from conftest import SHORT, SMALL_NETS, cli, summary, wandb_records
 
 
 @pytest.mark.parametrize("overrides, words", [
@@ -82,7 +82,7 @@ def test_headline_command_starts_with_the_paper_settings_and_a_progress_bar(tmp_
 
 def test_resume_after_sigkill_finishes_with_every_step_once(tmp_path):
     run = tmp_path / "run"
-    args = [f"hydra.run.dir={run}", "env=pendulum", "total_steps=3000", "algo.learning_starts=300",
+    args = [f"hydra.run.dir={run}", "env=pendulum", SMALL_NETS, "total_steps=3000", "algo.learning_starts=300",
             "eval_every=1000", "eval_episodes=1", "checkpoint_every=1000", "log_every=100"]
     env = {**os.environ, "WANDB_MODE": "disabled"}
     proc = subprocess.Popen([sys.executable, "-m", "asymq", *args], cwd=tmp_path, env=env,
@@ -111,7 +111,7 @@ def test_resume_after_sigkill_finishes_with_every_step_once(tmp_path):
 
 def test_wandb_offline_run_makes_a_dashboard_and_resumes_into_the_same_run(tmp_path):
     run = tmp_path / "run"
-    settings = ["env=pendulum", "algo.learning_starts=200", "eval_every=250", "eval_episodes=2", "log_every=100",
+    settings = ["env=pendulum", SMALL_NETS, "algo.learning_starts=200", "eval_every=250", "eval_episodes=2", "log_every=100",
                 "total_steps=3000", "checkpoint_every=1000"]  # spelled out: the W&B group name holds them
     args = [f"hydra.run.dir={run}", *settings, "wandb.mode=offline"]
     # A W&B service left running by the caller (WANDB_SERVICE, inherited from a process that ran
@@ -169,14 +169,14 @@ def _finished_runs(sweep: Path, keys: tuple[str, ...]) -> list[str]:
 
 def test_multirun_basic_launcher(tmp_path):
     sweep = tmp_path / "sweep"
-    out = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, "loss.T=3,5", "seed=1,2", cwd=tmp_path)
+    out = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, SMALL_NETS, "loss.T=3,5", "seed=1,2", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     assert _finished_runs(sweep, ("loss.T", "seed")) == [
         "loss.T=3,seed=1", "loss.T=3,seed=2", "loss.T=5,seed=1", "loss.T=5,seed=2"]
     [run] = [p for p in sweep.iterdir() if "loss.T=5" in p.name and "seed=2" in p.name]
     assert "- seed=2" in (run / ".hydra" / "overrides.yaml").read_text()
     before = {p: p.read_bytes() for p in sweep.rglob("*.csv")}
-    again = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, "loss.T=3,5", "seed=1,2", cwd=tmp_path)
+    again = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, SMALL_NETS, "loss.T=3,5", "seed=1,2", cwd=tmp_path)
     assert again.returncode == 0 and again.stdout.count("already holds a finished run") == 4
     assert {p: p.read_bytes() for p in sweep.rglob("*.csv")} == before  # relaunch: skipped, not redone
 
@@ -184,6 +184,6 @@ def test_multirun_basic_launcher(tmp_path):
 @pytest.mark.parametrize("launcher", ["hydra/launcher=submitit_local", "launcher=submitit_local"])
 def test_multirun_submitit_local(launcher, tmp_path):
     sweep = tmp_path / "sweep"
-    out = cli("-m", f"hydra.sweep.dir={sweep}", launcher, *SHORT, "loss.T=3,5", cwd=tmp_path, timeout=600)
+    out = cli("-m", f"hydra.sweep.dir={sweep}", launcher, *SHORT, SMALL_NETS, "loss.T=3,5", cwd=tmp_path, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     assert _finished_runs(sweep, ("loss.T",)) == ["loss.T=3", "loss.T=5"]

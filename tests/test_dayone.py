@@ -17,9 +17,9 @@ import torch
 
 from asymq import checkpoint
 from asymq.__main__ import check_output_dirs
-from conftest import cli, summary
+from conftest import SMALL_NETS, cli, summary
 
-RUN = ["env=pendulum", "algo=ddpg", "loss=smse", "algo.learning_starts=300", "eval_every=500", "eval_episodes=1",
+RUN = ["env=pendulum", "algo=ddpg", SMALL_NETS, "loss=smse", "algo.learning_starts=300", "eval_every=500", "eval_episodes=1",
        "log_every=500", "total_steps=2000", "checkpoint_every=500"]
 
 

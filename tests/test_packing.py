@@ -12,9 +12,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import cli, summary, without_timing
+from conftest import SMALL_NETS, cli, summary, without_timing
 
-TINY = ["debug=tiny", "algo=ddpg", "total_steps=400", "eval_every=200", "eval_episodes=1"]
+TINY = ["debug=tiny", "algo=ddpg", SMALL_NETS, "total_steps=400", "eval_every=200", "eval_episodes=1"]
 
 
 def run_dirs(sweep_dir: Path) -> dict[str, Path]:

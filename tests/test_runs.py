@@ -87,9 +87,10 @@ def test_model_holds_one_member(algo, finished):
 @pytest.mark.parametrize("algo, steps", [("ddpg", 9000), ("td3", 9000), ("sac_s", 8000)])
 def test_learns_pendulum(algo, steps, tmp_run):
     """Each family learns Pendulum-v1 to above −400 (random policy: about −1200) within the budget,
-    with the paper's networks, learning_starts 1000 and SMSE at T=10: its best evaluation (every
-    1000 steps, 5 episodes) passes the bar. (Single evaluations are noisy: SAC went −211, −930,
-    −170 at 4k, 6k, 8k steps on one seed.)"""
+    with 64-64 networks (SMALL_NETS), learning_starts 1000 and SMSE at T=10: its best evaluation
+    (every 1000 steps, 5 episodes) passes the bar. (Single evaluations are noisy: TD3 went −304,
+    −1256, −182 at 7k, 8k, 9k steps on seed 1.) On the AMD EPYC VM seeds 1-3 of each passed; the
+    closest was DDPG seed 2, −399 at 9k (seed 1, the test's: −336 at 7k)."""
     cfg = short_cfg(f"algo={algo}", "loss=smse", f"total_steps={steps}", "algo.learning_starts=1000",
                     "eval_every=1000", "eval_episodes=5", "log_every=1000")
     train([cfg], [tmp_run])

@@ -15,11 +15,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import summary
+from conftest import SMALL_NETS, summary
 
 ROOT = Path(__file__).parents[1]
 pytestmark = pytest.mark.xdist_group("slurm")  # one worker owns the cluster
-SHORT = ["debug=tiny", "algo.learning_starts=300", "eval_every=1000", "eval_episodes=1"]
+SHORT = ["debug=tiny", SMALL_NETS, "algo.learning_starts=300", "eval_every=1000", "eval_episodes=1"]
 
 
 @pytest.fixture(scope="module")

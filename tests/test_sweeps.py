@@ -13,7 +13,7 @@ from asymq.config import CONF_DIR, compose
 from asymq.train import validate, wandb_group
 from hydra_plugins.asymq_plugins.union_sweeper import expand
 
-from conftest import SHORT, cli, summary
+from conftest import SHORT, SMALL_NETS, cli, summary
 
 # preset: (runs, a sample of what some runs must be)
 PRESETS = {
@@ -84,7 +84,7 @@ def test_wandb_group_is_everything_but_the_seed():
 
 def test_a_preset_runs_and_a_relaunch_completes_only_unfinished_runs(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["sweep=fig8_clip", f"hydra.sweep.dir={sweep}", "seed=1", *SHORT]
+    args = ["sweep=fig8_clip", f"hydra.sweep.dir={sweep}", "seed=1", *SHORT, SMALL_NETS]
     out = cli(*args, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     runs = sorted(p for p in sweep.iterdir() if p.is_dir())
@@ -105,7 +105,7 @@ def test_a_preset_runs_and_a_relaunch_completes_only_unfinished_runs(tmp_path):
 def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     """T so small that −td/T overflows: that job's critic loss is NaN at its first update."""
     sweep = tmp_path / "sweep"
-    out = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, "loss.clip=null", "loss.T=1e-45,3,5", cwd=tmp_path)
+    out = cli("-m", f"hydra.sweep.dir={sweep}", *SHORT, SMALL_NETS, "loss.clip=null", "loss.T=1e-45,3,5", cwd=tmp_path)
     assert out.returncode != 0  # the sweep reports its failure at the end ...
     status = {OmegaConf.load(r / ".hydra" / "config.yaml").loss.T: summary(r) for r in sweep.iterdir() if r.is_dir()}
     assert status[1e-45]["status"] == "failed" and "NaN or infinite at step" in status[1e-45]["error"]
