@@ -1,10 +1,10 @@
-"""Adam with PyTorch's fused kernel and none of its per-call Python bookkeeping (the lean hot path).
+"""Adam and centred RMSprop without torch's per-call Python bookkeeping (the lean hot path).
 
-``torch.optim.Adam(fused=True).step()`` spends much of its time in Python (grouping tensors by
-device and dtype, hooks, checks) around its one fused kernel at these network sizes.
-``LeanAdam`` is that optimizer: the first step, state and
-``state_dict`` are torch's own; later steps call the same kernel on lists gathered once, so the
-numbers are bit for bit torch's (tested).
+``torch.optim.Adam(fused=True).step()`` and ``torch.optim.RMSprop(foreach=True).step()`` spend
+much of their time in Python (grouping tensors by device and dtype, hooks, checks) around a few
+kernels at these network sizes. ``LeanAdam`` and ``LeanRMSprop`` are those optimizers: the first
+step, state and ``state_dict`` are torch's own; later steps call the same kernels, in the same
+order, on lists gathered once, so the numbers are bit for bit torch's (tested).
 """
 from __future__ import annotations
 
@@ -12,34 +12,31 @@ import torch
 from torch import Tensor
 
 
-class LeanAdam(torch.optim.Adam):
-    def __init__(self, params, lr: float) -> None:
-        super().__init__(params, lr=lr, fused=True)
-        self._lists: tuple[list[Tensor], list[Tensor], list[Tensor], list[Tensor]] | None = None
+class _Lean:
+    """What both lean optimizers share. ``STATE``: the per-parameter state lists a step reads;
+    ``_lists`` holds (params, *state lists) once torch's own first step has made the state."""
+
+    STATE: tuple[str, ...] = ()
+    _lists: tuple[list[Tensor], ...] | None = None
 
     def _gather(self) -> None:
         params = [p for g in self.param_groups for p in g["params"]]
         if len(self.param_groups) == 1 and all(p in self.state for p in params):
             st = [self.state[p] for p in params]
-            self._lists = (params, [s["exp_avg"] for s in st], [s["exp_avg_sq"] for s in st], [s["step"] for s in st])
+            self._lists = (params, *([s[key] for s in st] for key in self.STATE))
 
-    @torch.no_grad()
-    def step(self, closure=None) -> None:  # noqa: D102 - torch's Adam step, leaner
-        if self._lists is None or closure is not None:
-            super().step(closure)
+    def _ready(self, closure) -> tuple[list[Tensor], list[Tensor], tuple[list[Tensor], ...]] | None:
+        """(params, grads, state lists) for a lean step; None after running torch's own step (the
+        first one, a closure, or a parameter without a gradient this step)."""
+        if self._lists is not None and closure is None:
+            params, *state = self._lists
+            grads = [p.grad for p in params]
+            if all(g is not None for g in grads):
+                return params, grads, tuple(state)
+        super().step(closure)
+        if self._lists is None:
             self._gather()
-            return
-        params, exp_avgs, exp_avg_sqs, steps = self._lists
-        grads = [p.grad for p in params]
-        if any(g is None for g in grads):  # a parameter without a gradient this step: torch's path
-            super().step()
-            return
-        group = self.param_groups[0]
-        beta1, beta2 = group["betas"]
-        torch._foreach_add_(steps, 1)
-        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
-                           beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
-                           maximize=False, grad_scale=None, found_inf=None)
+        return None
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         if not set_to_none:
@@ -52,3 +49,53 @@ class LeanAdam(torch.optim.Adam):
         super().load_state_dict(state_dict)
         self._lists = None
         self._gather()
+
+
+class LeanAdam(_Lean, torch.optim.Adam):
+    STATE = ("exp_avg", "exp_avg_sq", "step")
+
+    def __init__(self, params, lr: float) -> None:
+        super().__init__(params, lr=lr, fused=True)
+
+    @torch.no_grad()
+    def step(self, closure=None) -> None:  # noqa: D102 - torch's fused Adam step, leaner
+        ready = self._ready(closure)
+        if ready is None:
+            return
+        params, grads, (exp_avgs, exp_avg_sqs, steps) = ready
+        group = self.param_groups[0]
+        beta1, beta2 = group["betas"]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
+                           beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
+                           maximize=False, grad_scale=None, found_inf=None)
+
+
+class LeanRMSprop(_Lean, torch.optim.RMSprop):
+    """Centred RMSprop (the MinAtar DQN's), no momentum or weight decay: torch's foreach step."""
+
+    STATE = ("square_avg", "grad_avg", "step")
+
+    def __init__(self, params, lr: float, alpha: float, eps: float) -> None:
+        super().__init__(params, lr=lr, alpha=alpha, eps=eps, centered=True, foreach=True)
+        self._one = torch.tensor(1.0)  # torch adds a CPU tensor 1 to CPU step counts (its fast path)
+
+    @torch.no_grad()
+    def step(self, closure=None) -> None:  # noqa: D102 - torch's foreach RMSprop step, leaner
+        ready = self._ready(closure)
+        if ready is None:
+            return
+        params, grads, (square_avgs, grad_avgs, steps) = ready
+        group = self.param_groups[0]
+        alpha, eps, lr = group["alpha"], group["eps"], group["lr"]
+        if steps[0].is_cpu:
+            torch._foreach_add_(steps, self._one, alpha=1.0)
+        else:
+            torch._foreach_add_(steps, 1)
+        torch._foreach_mul_(square_avgs, alpha)
+        torch._foreach_addcmul_(square_avgs, grads, grads, value=1 - alpha)
+        torch._foreach_lerp_(grad_avgs, grads, 1 - alpha)
+        avg = torch._foreach_addcmul(square_avgs, grad_avgs, grad_avgs, value=-1)
+        torch._foreach_sqrt_(avg)
+        torch._foreach_add_(avg, eps)
+        torch._foreach_addcdiv_(params, grads, avg, value=-lr)

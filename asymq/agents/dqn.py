@@ -15,6 +15,7 @@ from asymq import seeding
 from asymq.agents.base import Agent, frozen_copy, polyak
 from asymq.buffer import Batch
 from asymq.nets import QNetwork
+from asymq.optim import LeanRMSprop
 from asymq.schedule import Every
 
 
@@ -49,8 +50,8 @@ class DQNAgent(Agent):
         self.eval_gens = seeding.generators(common["seeds"], "eval_act", self.device)
         self.gen_streams["eval_act"] = self.eval_gens
         params = self.critic.parameters()
-        self.optims = {"critic": self.adam(params) if optimizer == "adam" else torch.optim.RMSprop(
-            params, lr=self.lr, alpha=rmsprop_alpha, eps=rmsprop_eps, centered=True, foreach=True)}
+        self.optims = {"critic": self.adam(params) if optimizer == "adam" else LeanRMSprop(
+            params, lr=self.lr, alpha=rmsprop_alpha, eps=rmsprop_eps)}
 
     @classmethod
     def valid_targets(cls) -> tuple[str, ...]:
