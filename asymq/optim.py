@@ -78,7 +78,7 @@ class LeanRMSprop(_Lean, torch.optim.RMSprop):
 
     def __init__(self, params, lr: float, alpha: float, eps: float) -> None:
         super().__init__(params, lr=lr, alpha=alpha, eps=eps, centered=True, foreach=True)
-        self._one = torch.tensor(1.0)  # torch adds a CPU tensor 1 to CPU step counts (its fast path)
+        self._one = torch.tensor(1.0, device="cpu")  # torch adds a CPU tensor 1 to CPU step counts (its fast path)
 
     @torch.no_grad()
     def step(self, closure=None) -> None:  # noqa: D102 - torch's foreach RMSprop step, leaner

@@ -2,14 +2,14 @@
 speed in env steps/s.
 
     python benchmarks/discrete.py [--updates 500] [--minatar-steps 6000] [--atari-steps 3000]
-                                  [--envs minatar_breakout] [--updates-only]
+        [--envs minatar_breakout] [--updates-only]
 
 Update time is one gradient step on a batch of 32 at each family's settings (MinAtar: the MinAtar
 net; Atari: the Nature CNN on 4×84×84 stacks rebuilt from single frames, 3-step returns), MSE and
 SMSE at fp32 and SMSE at bf16, alternating in blocks; read the ratios. Where the family trains with
-RMSprop (MinAtar), SMSE fp32 is also timed with torch's own RMSprop in place of LeanRMSprop. Training speed runs the real
-CLI (DQN+SMSE at fp32 and bf16), each run its own process, after the warm-up (Atari: 10 envs per
-run, 1 update per 10 env steps), with the process's peak RSS.
+RMSprop (MinAtar), SMSE fp32 is also timed with torch's own RMSprop in place of LeanRMSprop.
+Training speed runs the real CLI (DQN+SMSE at fp32 and bf16), each run its own process, after the
+warm-up (Atari: 10 envs per run, 1 update per 10 env steps), with the process's peak RSS.
 """
 from __future__ import annotations
 

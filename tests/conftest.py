@@ -23,9 +23,9 @@ SMALL_NETS = "algo.hidden=[64,64]"
 
 def short_cfg(*overrides: str):
     """A debug=tiny run with ``overrides``; actor-critic agents get SMALL_NETS unless ``overrides``
-    name algo.hidden (DQN's networks come from its env family and stay as they are)."""
+    name algo.hidden (DQN and DoubleDQN keep their env family's networks)."""
     cfg = compose([*SHORT, *overrides])
-    if "families" in cfg.algo or any(o.startswith("algo.hidden=") for o in overrides):
+    if cfg.algo.name in ("dqn", "double_dqn") or any("algo.hidden=" in o for o in overrides):
         return cfg
     return compose([*SHORT, SMALL_NETS, *overrides])
 

@@ -111,8 +111,8 @@ def test_resume_after_sigkill_finishes_with_every_step_once(tmp_path):
 
 def test_wandb_offline_run_makes_a_dashboard_and_resumes_into_the_same_run(tmp_path):
     run = tmp_path / "run"
-    settings = ["env=pendulum", SMALL_NETS, "algo.learning_starts=200", "eval_every=250", "eval_episodes=2", "log_every=100",
-                "total_steps=3000", "checkpoint_every=1000"]  # spelled out: the W&B group name holds them
+    settings = ["env=pendulum", SMALL_NETS, "algo.learning_starts=200", "eval_every=250", "eval_episodes=2",
+                "log_every=100", "total_steps=3000", "checkpoint_every=1000"]  # spelled out: the W&B group name holds them
     args = [f"hydra.run.dir={run}", *settings, "wandb.mode=offline"]
     # A W&B service left running by the caller (WANDB_SERVICE, inherited from a process that ran
     # wandb.setup) outlives the killed run and would keep its run id "in use" against the resume.

@@ -15,10 +15,10 @@ from asymq.losses import MSE
 from asymq.nets import QEnsemble
 from asymq.train import ConfigError, agent_kwargs, train, validate
 
-from conftest import short_cfg, summary
+from conftest import SMALL_NETS, short_cfg, summary
 from test_agents import CPU, SPEC, batch, rewound
 
-SMALL = ["algo.hidden=[64,64]"]
+SMALL = [SMALL_NETS]
 
 
 def ensemble(algo="redq", seeds=(1,), **over):

@@ -68,7 +68,7 @@ def test_bf16_td_errors_losses_and_adam_state_are_fp32():
 
 @pytest.mark.parametrize("overrides", [
     ["algo=ddpg", "loss=smse"], ["algo=sac_s", "loss=smse_star"],
-    ["algo=redq", "loss=mse", "algo.utd=2", "algo.hidden=[64,64]", "total_steps=300"],
+    ["algo=redq", "loss=mse", "algo.utd=2", "total_steps=300"],
     ["algo=dqn", "loss=smse", *MINATAR]])
 def test_bf16_end_to_end(overrides, tmp_run):
     cfg = short_cfg(*overrides, "precision=bf16") if "algo=dqn" not in overrides else compose([*overrides, "precision=bf16"])
