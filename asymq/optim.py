@@ -13,8 +13,9 @@ from torch import Tensor
 
 
 class _Lean:
-    """What both lean optimizers share. ``STATE``: the per-parameter state lists a step reads;
-    ``_lists`` holds (params, *state lists) once torch's own first step has made the state."""
+    """What both lean optimizers share; each defines ``_lean_step``. ``STATE``: the per-parameter
+    state lists that step reads; ``_lists`` holds (params, *state lists) once torch's own first step
+    has made the state."""
 
     STATE: tuple[str, ...] = ()
     _lists: tuple[list[Tensor], ...] | None = None
@@ -25,18 +26,18 @@ class _Lean:
             st = [self.state[p] for p in params]
             self._lists = (params, *([s[key] for s in st] for key in self.STATE))
 
-    def _ready(self, closure) -> tuple[list[Tensor], list[Tensor], tuple[list[Tensor], ...]] | None:
-        """(params, grads, state lists) for a lean step; None after running torch's own step (the
-        first one, a closure, or a parameter without a gradient this step)."""
+    @torch.no_grad()
+    def step(self, closure=None) -> None:
+        """torch's own step the first time (it makes the state), with a closure, or when a parameter
+        has no gradient this step; otherwise ``_lean_step`` on the lists gathered once."""
         if self._lists is not None and closure is None:
             params, *state = self._lists
             grads = [p.grad for p in params]
             if all(g is not None for g in grads):
-                return params, grads, tuple(state)
+                return self._lean_step(params, grads, *state, group=self.param_groups[0])
         super().step(closure)
         if self._lists is None:
             self._gather()
-        return None
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         if not set_to_none:
@@ -57,13 +58,7 @@ class LeanAdam(_Lean, torch.optim.Adam):
     def __init__(self, params, lr: float) -> None:
         super().__init__(params, lr=lr, fused=True)
 
-    @torch.no_grad()
-    def step(self, closure=None) -> None:  # noqa: D102 - torch's fused Adam step, leaner
-        ready = self._ready(closure)
-        if ready is None:
-            return
-        params, grads, (exp_avgs, exp_avg_sqs, steps) = ready
-        group = self.param_groups[0]
+    def _lean_step(self, params, grads, exp_avgs, exp_avg_sqs, steps, group) -> None:
         beta1, beta2 = group["betas"]
         torch._foreach_add_(steps, 1)
         torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
@@ -78,15 +73,9 @@ class LeanRMSprop(_Lean, torch.optim.RMSprop):
 
     def __init__(self, params, lr: float, alpha: float, eps: float) -> None:
         super().__init__(params, lr=lr, alpha=alpha, eps=eps, centered=True, foreach=True)
-        self._one = torch.tensor(1.0, device="cpu")  # torch adds a CPU tensor 1 to CPU step counts (its fast path)
+        self._one = torch.tensor(1.0, device="cpu")  # what torch adds to CPU step counts (its fast path)
 
-    @torch.no_grad()
-    def step(self, closure=None) -> None:  # noqa: D102 - torch's foreach RMSprop step, leaner
-        ready = self._ready(closure)
-        if ready is None:
-            return
-        params, grads, (square_avgs, grad_avgs, steps) = ready
-        group = self.param_groups[0]
+    def _lean_step(self, params, grads, square_avgs, grad_avgs, steps, group) -> None:
         alpha, eps, lr = group["alpha"], group["eps"], group["lr"]
         if steps[0].is_cpu:
             torch._foreach_add_(steps, self._one, alpha=1.0)

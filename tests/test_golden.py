@@ -67,8 +67,8 @@ def test_golden_run_is_unchanged(name, tmp_path):
         golden.mkdir(parents=True, exist_ok=True)
         for csv in ("train.csv", "eval.csv"):
             csv_without_timing(run / csv).to_csv(golden / csv, index=False)
-        (golden / "model.json").write_text(json.dumps({"cpu": cpu, "commit": source_commit(), "tensors": fingerprint(run / "model.pt")},
-                                                    indent=1))
+        record = {"cpu": cpu, "commit": source_commit(), "tensors": fingerprint(run / "model.pt")}
+        (golden / "model.json").write_text(json.dumps(record, indent=1))
         return
     for csv in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(csv_without_timing(run / csv), pd.read_csv(golden / csv), check_exact=True)
