@@ -6,7 +6,10 @@ aside). A change of behaviour fails here; a deliberate one rewrites them with
 
 Floating-point kernels differ between CPU models, so each CPU model keeps its own files, in a
 folder named after it (`intel-r-xeon-r-processor`, `amd-epyc`); on a CPU without a folder the
-comparison is skipped, saying so. Write a new CPU's files only at a commit whose behaviour a
+comparison is skipped, saying so. One model name can cover CPUs whose torch kernels differ (an EPYC
+with AVX-512 beside one without), so model.json records torch's CPU capability (AVX2, AVX512) where
+it is known, and a CPU of another capability skips too. The AMD files match on two generations of
+AVX2 EPYC (family 23 and family 25). Write a new CPU's files only at a commit whose behaviour a
 recorded CPU has just confirmed, and name that commit (it is written into model.json).
 """
 from __future__ import annotations
@@ -60,6 +63,11 @@ def test_golden_run_is_unchanged(name, tmp_path):
     if not WRITE and not golden.exists():
         recorded = sorted(p.name for p in GOLDEN.iterdir() if p.is_dir())
         pytest.skip(f"no golden files for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
+    capability = torch.backends.cpu.get_cpu_capability()
+    recorded_on = {} if WRITE else json.loads((golden / "model.json").read_text())
+    if recorded_on.get("capability", capability) != capability:
+        pytest.skip(f"the golden files for {cpu!r} were recorded with torch's {recorded_on['capability']} kernels; "
+                    f"this CPU runs {capability}")
     run = tmp_path / name
     [final] = train([compose([*RUNS[name], "seed=1", "device=cpu", "checkpoint_every=100000"])], [run])
     assert final is not None
@@ -67,9 +75,10 @@ def test_golden_run_is_unchanged(name, tmp_path):
         golden.mkdir(parents=True, exist_ok=True)
         for csv in ("train.csv", "eval.csv"):
             csv_without_timing(run / csv).to_csv(golden / csv, index=False)
-        record = {"cpu": cpu, "commit": source_commit(), "tensors": fingerprint(run / "model.pt")}
+        record = {"cpu": cpu, "capability": capability, "commit": source_commit(),
+                  "tensors": fingerprint(run / "model.pt")}
         (golden / "model.json").write_text(json.dumps(record, indent=1))
         return
     for csv in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(csv_without_timing(run / csv), pd.read_csv(golden / csv), check_exact=True)
-    assert fingerprint(run / "model.pt") == json.loads((golden / "model.json").read_text())["tensors"]
+    assert fingerprint(run / "model.pt") == recorded_on["tensors"]
