@@ -46,6 +46,12 @@ class _Lean:
             for p in group["params"]:
                 p.grad = None
 
+    def add_param_group(self, param_group: dict) -> None:
+        """A group added later: the lists gathered before it would leave its parameters out, so they
+        are dropped, and torch's own step runs from then on (the lean path takes one group)."""
+        super().add_param_group(param_group)
+        self._lists = None
+
     def load_state_dict(self, state_dict: dict) -> None:
         super().load_state_dict(state_dict)
         self._lists = None

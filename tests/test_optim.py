@@ -1,5 +1,6 @@
 """LeanAdam is torch's fused Adam and LeanRMSprop torch's centred foreach RMSprop, bit for bit,
-including a step where a parameter has no gradient and a resume from its state_dict."""
+including a step where a parameter has no gradient, a resume from its state_dict and a parameter
+group added after the lean path started."""
 from __future__ import annotations
 
 import pytest
@@ -43,3 +44,26 @@ def test_lean_optimizer_equals_torchs_bit_for_bit(name):
     assert all(p.grad is None for p in ours) is False
     a.zero_grad()
     assert all(p.grad is None for p in ours)
+
+
+@pytest.mark.parametrize("name", sorted(PAIRS))
+def test_a_group_added_later_is_stepped(name):
+    lean, torchs = PAIRS[name]
+    torch.manual_seed(1)
+    ours, ref = [torch.nn.Parameter(torch.randn(4, 3))], []
+    ref.append(torch.nn.Parameter(ours[0].detach().clone()))
+    a, b = lean(ours), torchs(ref)
+    for step in range(6):
+        if step == 3:  # the lean path has run; now a second group joins both optimizers
+            ours.append(torch.nn.Parameter(torch.randn(5)))
+            ref.append(torch.nn.Parameter(ours[-1].detach().clone()))
+            added = ours[-1].detach().clone()
+            a.add_param_group({"params": [ours[-1]]})
+            b.add_param_group({"params": [ref[-1]]})
+        grads = [torch.randn(p.shape) for p in ours]
+        for opt, params in ((a, ours), (b, ref)):
+            for p, g in zip(params, grads):
+                p.grad = g.clone()
+            opt.step()
+        assert all(torch.equal(x, y) for x, y in zip(ours, ref))
+    assert not torch.equal(ours[-1], added)  # the added group was stepped
