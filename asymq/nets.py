@@ -160,9 +160,11 @@ class GaussianActor(nn.Module):
 
 
 class EnsembleConv2d(nn.Module):
-    """A conv layer for E members at once (one grouped convolution): x [E, B, C, H, W] → [E, B, C', H', W'].
+    """A conv layer's weights for E members: member e's input [1, B, C, H, W] → [1, B, C', H', W'].
     Initialised like ``torch.nn.Conv2d`` (U(±1/√fan_in)), member e from its own generator;
-    ``compute_dtype`` as for EnsembleLinear."""
+    ``compute_dtype`` as for EnsembleLinear. Each member convolves alone, as in its lone run: one
+    grouped convolution over all members takes other kernels, which sum in another order (its
+    numbers differ from the lone run's in the last bits, forward and backward)."""
 
     compute_dtype: torch.dtype | None = None
 
@@ -178,14 +180,11 @@ class EnsembleConv2d(nn.Module):
                 self.weight[e].uniform_(-bound, bound, generator=g)
                 self.bias[e].uniform_(-bound, bound, generator=g)
 
-    def forward(self, x: Tensor) -> Tensor:
-        E, B = x.shape[:2]
-        weight, bias = self.weight.flatten(0, 1), self.bias.flatten()
+    def forward(self, x: Tensor, member: int) -> Tensor:
+        weight, bias = self.weight[member], self.bias[member]
         if self.compute_dtype is not None:
             x, weight, bias = _cast(self.compute_dtype, x, weight, bias)
-        y = F.conv2d(x.transpose(0, 1).reshape(B, E * x.shape[2], *x.shape[3:]),
-                                       weight, bias, self.stride, groups=E)
-        return y.view(B, E, -1, *y.shape[2:]).transpose(0, 1)
+        return F.conv2d(x[0], weight, bias, self.stride).unsqueeze(0)
 
 
 class QNetwork(nn.Module):
@@ -226,6 +225,12 @@ class QNetwork(nn.Module):
             x = x.permute(0, 1, 4, 2, 3)  # HWC → CHW
         if self.obs_scale != 1.0:
             x = x * self.obs_scale
-        for conv in self.convs:
-            x = torch.relu(conv(x))
+        if self.convs:  # member by member (EnsembleConv2d), then the head for all members at once
+            feats = []
+            for e in range(x.shape[0]):
+                xe = x[e:e + 1]
+                for conv in self.convs:
+                    xe = torch.relu(conv(xe, e))
+                feats.append(xe.flatten(2))
+            x = torch.cat(feats) if len(feats) > 1 else feats[0]
         return self.head(x.flatten(2).unsqueeze(1))

@@ -16,9 +16,10 @@ from asymq.buffer import Batch, ReplayBuffer
 from asymq.config import compose
 from asymq.envs import EnvSpec
 from asymq.losses import MSE
+from asymq.nets import QNetwork, set_precision
 from asymq.train import ConfigError, agent_kwargs, train, validate
 
-from conftest import summary
+from conftest import summary, without_timing
 
 CPU = torch.device("cpu")
 GAMMA = 0.9
@@ -294,3 +295,45 @@ def test_fire_reset_presses_fire_once_after_each_reset():
     env.step(3)
     env.reset()
     assert inner.actions == ["reset", 1, 3, "reset", 1]
+
+
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+@pytest.mark.parametrize("torso, shape", [("minatar", (10, 10, 4)), ("nature", (4, 84, 84))])
+def test_a_conv_population_member_is_its_lone_network_bit_for_bit(torso, shape, precision):
+    """Member 1 of a 3-member Q-network computes what its lone network computes, forward and
+    backward, to the bit: each member convolves alone. (One grouped convolution over the members
+    takes other kernels: MinAtar's outputs differed by 3e-8, the Nature CNN's by 3e-6.)"""
+    torch.manual_seed(0)
+    pop = QNetwork(3, shape, 6, torso, [], [torch.Generator().manual_seed(s) for s in (1, 2, 3)])
+    lone = QNetwork(1, shape, 6, torso, [], [torch.Generator().manual_seed(2)])
+    with torch.no_grad():
+        for p, q in zip(pop.parameters(), lone.parameters()):
+            q.copy_(p[1:2])
+    if precision == "bf16":
+        set_precision(pop, "bf16"), set_precision(lone, "bf16")
+    obs = torch.rand(3, 16, *shape) > 0.7 if torso == "minatar" else torch.randint(0, 256, (3, 16, *shape),
+                                                                                    dtype=torch.uint8)
+    q_pop, q_lone = pop(obs), lone(obs[1:2])
+    (q_pop ** 2).sum().backward()
+    (q_lone ** 2).sum().backward()
+    assert torch.equal(q_pop[1:2], q_lone)
+    for (name, p), q in zip(pop.named_parameters(), lone.parameters()):
+        assert torch.equal(p.grad[1:2], q.grad), name
+    assert not torch.equal(q_pop[0], q_pop[1])  # the members do differ
+
+
+def test_packed_minatar_dqn_member_matches_its_lone_run(tmp_path):
+    """End to end on MinAtar (conv torso, RMSprop): a member of a population of two, differing in
+    seed and T, writes its lone run's train.csv, eval.csv and weights exactly."""
+    def cfg(seed, T):
+        return compose(["algo=dqn", "env=minatar_breakout", "loss=smse", f"loss.T={T}", f"seed={seed}",
+                        "total_steps=800", "algo.learning_starts=300", "eval_every=400", "eval_episodes=2",
+                        "log_every=200", "device=cpu"])
+    pop = [tmp_path / "pop1", tmp_path / "pop2"]
+    train([cfg(1, 20), cfg(2, 5)], pop)
+    train([cfg(2, 5)], [tmp_path / "lone"])
+    for name in ("train.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(without_timing(pop[1] / name), without_timing(tmp_path / "lone" / name),
+                                      rtol=0, atol=0)
+    ours, lone = (torch.load(d / "model.pt", weights_only=True) for d in (pop[1], tmp_path / "lone"))
+    assert all(torch.equal(ours[k], lone[k]) for k in lone)
