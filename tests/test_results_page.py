@@ -81,6 +81,17 @@ def test_a_cell_short_of_its_planned_seeds_gets_no_verdict_and_pack_sizes_follow
     assert f"| {(6 * 0.6 + 3 * 0.4) * step / 10:.0f} | 6 → 3 |" in row  # member-steps/s weighted by steps
 
 
+def test_one_seed_per_arm_gives_the_difference_without_an_interval(results, tmp_path):
+    """A bootstrap over one seed redraws that seed every time: the page gives no interval for it."""
+    for seed in (2, 3, 4, 5):
+        for arm in ("mse", "smse"):
+            shutil.rmtree(results / "stage1" / f"{arm}_s{seed}")
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    assert "| 1800 (1 seed: no interval) | 1500 → 3300 | 1720 | no verdict yet: 1 of 5 seeds finished |" \
+        in page.read_text()
+
+
 @pytest.mark.parametrize("lo, hi, paper, words", [
     (100, 900, 1720, "reproduced (a smaller effect than the paper's)"),
     (-900, -100, 1720, "not reproduced: the opposite direction"),

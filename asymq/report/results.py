@@ -151,6 +151,15 @@ def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
             "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else judge(diff, lo, hi, n)}
 
 
+def _interval(c: dict, ref: float | None = None) -> str:
+    """A comparison's difference and its bootstrap interval ("d [lo, hi]"); with one seed in an arm
+    there is no interval to give (every redraw is that seed)."""
+    if c["n"] < 2:
+        return f"{num(c['diff'], ref)} (1 seed: no interval)"
+    r = c["diff"] if ref is None else ref
+    return f"{num(c['diff'], ref)} [{num(c['lo'], r)}, {num(c['hi'], r)}]"
+
+
 def _paper_difference(env: str, arm: tuple[str, str], base: tuple[str, str]) -> float | None:
     """The paper's mean of (algo, loss) ``arm`` minus that of ``base`` on ``env``, where it gives both."""
     p_arm, p_base = paper_of(env, *arm), paper_of(env, *base)
@@ -343,7 +352,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
         comps = comparisons(table, planned_seeds())
         if comps:
             header = ["env", "difference", "asymq (95% bootstrap CI)", "IQM (MSE → loss)", "paper", "verdict"]
-            rows = [[c["env_id"], c["vs"], f"{num(c['diff'])} [{num(c['lo'], c['diff'])}, {num(c['hi'], c['diff'])}]",
+            rows = [[c["env_id"], c["vs"], _interval(c),
                      f"{num(c['iqm'][0])} → {num(c['iqm'][1])}", "–" if c["paper"] is None else num(c["paper"]),
                      c["verdict"]] for c in comps]
             lines += ["## Against MSE", "", table_md(header, rows),
@@ -355,7 +364,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
         if matches:
             header = ["env", "difference", "means (TD3 → DDPG)", "asymq (95% bootstrap CI)", "paper", "verdict"]
             rows = [[m["env_id"], m["vs"], f"{num(m['means'][0])} → {num(m['means'][1])}",
-                     f"{num(m['diff'])} [{num(m['lo'], m['diff'])}, {num(m['hi'], m['diff'])}]",
+                     _interval(m),
                      "–" if m["paper"] is None else num(m["paper"]), m["verdict"]] for m in matches]
             lines += ["## One critic against TD3's two", "", table_md(header, rows),
                       "The paper's headline claim: DDPG with an asymmetric loss and one critic performs comparably with "
@@ -365,9 +374,8 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
         checks = precision_checks(table, planned_seeds())
         if checks:
             header = ["env", "difference", "fp32", "other precision", "difference (95% bootstrap CI)", "relative", "verdict"]
-            at = lambda x, c: num(x, c["fp32"][0])  # noqa: E731  (decimals by the size of the returns)
             rows = [[c["env_id"], c["vs"], _fmt(c["fp32"]), _fmt(c["other"]),
-                     f"{at(c['diff'], c)} [{at(c['lo'], c)}, {at(c['hi'], c)}]", f"{c['rel']:+.1%}", c["verdict"]]
+                     _interval(c, c["fp32"][0]), f"{c['rel']:+.1%}", c["verdict"]]
                     for c in checks]
             lines += ["## Precision: does bf16 learn as fp32?", "", table_md(header, rows),
                       "The learning-parity rule of the speed work (docs/benchmarks.md#precision): bf16 trains the "
