@@ -160,7 +160,7 @@ class GaussianActor(nn.Module):
 
 
 class EnsembleConv2d(nn.Module):
-    """A conv layer's weights for E members: member e's input [1, B, C, H, W] → [1, B, C', H', W'].
+    """A conv layer's weights for E members; ``forward(x, e)`` convolves member e's input [B, C, H, W].
     Initialised like ``torch.nn.Conv2d`` (U(±1/√fan_in)), member e from its own generator;
     ``compute_dtype`` as for EnsembleLinear. Each member convolves alone, as in its lone run: one
     grouped convolution over all members takes other kernels, which sum in another order (its
@@ -181,10 +181,11 @@ class EnsembleConv2d(nn.Module):
                 self.bias[e].uniform_(-bound, bound, generator=g)
 
     def forward(self, x: Tensor, member: int) -> Tensor:
+        """Member ``member``'s convolution of its own input: [B, C, H, W] → [B, C', H', W']."""
         weight, bias = self.weight[member], self.bias[member]
         if self.compute_dtype is not None:
             x, weight, bias = _cast(self.compute_dtype, x, weight, bias)
-        return F.conv2d(x[0], weight, bias, self.stride).unsqueeze(0)
+        return F.conv2d(x, weight, bias, self.stride)
 
 
 class QNetwork(nn.Module):
@@ -228,9 +229,9 @@ class QNetwork(nn.Module):
         if self.convs:  # member by member (EnsembleConv2d), then the head for all members at once
             feats = []
             for e in range(x.shape[0]):
-                xe = x[e:e + 1]
+                xe = x[e]
                 for conv in self.convs:
                     xe = torch.relu(conv(xe, e))
-                feats.append(xe.flatten(2))
-            x = torch.cat(feats) if len(feats) > 1 else feats[0]
+                feats.append(xe.flatten(1))
+            x = torch.stack(feats) if len(feats) > 1 else feats[0].unsqueeze(0)  # a lone run: no copy
         return self.head(x.flatten(2).unsqueeze(1))

@@ -302,7 +302,8 @@ def test_fire_reset_presses_fire_once_after_each_reset():
 def test_a_conv_population_member_is_its_lone_network_bit_for_bit(torso, shape, precision):
     """Member 1 of a 3-member Q-network computes what its lone network computes, forward and
     backward, to the bit: each member convolves alone. (One grouped convolution over the members
-    takes other kernels: MinAtar's outputs differed by 3e-8, the Nature CNN's by 3e-6.)"""
+    takes other kernels: at fp32 MinAtar's outputs differed by 3e-8, the Nature CNN's by 3e-6; the
+    bf16 cases matched even so on the AMD EPYC, which emulates bf16.)"""
     torch.manual_seed(0)
     pop = QNetwork(3, shape, 6, torso, [], [torch.Generator().manual_seed(s) for s in (1, 2, 3)])
     lone = QNetwork(1, shape, 6, torso, [], [torch.Generator().manual_seed(2)])
@@ -310,7 +311,8 @@ def test_a_conv_population_member_is_its_lone_network_bit_for_bit(torso, shape, 
         for p, q in zip(pop.parameters(), lone.parameters()):
             q.copy_(p[1:2])
     if precision == "bf16":
-        set_precision(pop, "bf16"), set_precision(lone, "bf16")
+        set_precision(pop, "bf16")
+        set_precision(lone, "bf16")
     obs = torch.rand(3, 16, *shape) > 0.7 if torso == "minatar" else torch.randint(0, 256, (3, 16, *shape),
                                                                                     dtype=torch.uint8)
     q_pop, q_lone = pop(obs), lone(obs[1:2])

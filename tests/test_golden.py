@@ -64,7 +64,10 @@ def test_golden_run_is_unchanged(name, tmp_path):
         recorded = sorted(p.name for p in GOLDEN.iterdir() if p.is_dir())
         pytest.skip(f"no golden files for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
     capability = torch.backends.cpu.get_cpu_capability()
-    recorded_on = {} if WRITE else json.loads((golden / "model.json").read_text())
+    recorded_on = json.loads((golden / "model.json").read_text()) if golden.exists() else {}
+    if WRITE and recorded_on.get("capability", capability) != capability:
+        pytest.fail(f"{golden} holds files recorded with torch's {recorded_on['capability']} kernels, and this CPU "
+                    f"runs {capability}: delete that folder first to replace them, or make cpu_folder tell the two apart.")
     if recorded_on.get("capability", capability) != capability:
         pytest.skip(f"the golden files for {cpu!r} were recorded with torch's {recorded_on['capability']} kernels; "
                     f"this CPU runs {capability}")

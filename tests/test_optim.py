@@ -58,7 +58,9 @@ def test_a_group_added_later_is_stepped(name):
             ours.append(torch.nn.Parameter(torch.randn(5)))
             ref.append(torch.nn.Parameter(ours[-1].detach().clone()))
             added = ours[-1].detach().clone()
+            assert a._lists is not None  # the lean path ran
             a.add_param_group({"params": [ours[-1]]})
+            assert a._lists is None  # torch's own step from here on
             b.add_param_group({"params": [ref[-1]]})
         grads = [torch.randn(p.shape) for p in ours]
         for opt, params in ((a, ours), (b, ref)):

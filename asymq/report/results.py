@@ -148,7 +148,8 @@ def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
     diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
     n, due = min(arm.n, base.n), _due(planned, arm, base)
     return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi, "n": n,
-            "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else judge(diff, lo, hi, n)}
+            "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else
+                       "no verdict: 1 seed" if n < 2 else judge(diff, lo, hi, n)}
 
 
 def _interval(c: dict, ref: float | None = None) -> str:
