@@ -65,11 +65,12 @@ def test_golden_run_is_unchanged(name, tmp_path):
         pytest.skip(f"no golden files for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
     capability = torch.backends.cpu.get_cpu_capability()
     recorded_on = json.loads((golden / "model.json").read_text()) if golden.exists() else {}
-    if WRITE and recorded_on.get("capability", capability) != capability:
-        pytest.fail(f"{golden} holds files recorded with torch's {recorded_on['capability']} kernels, and this CPU "
-                    f"runs {capability}: delete that folder first to replace them, or make cpu_folder tell the two apart.")
-    if recorded_on.get("capability", capability) != capability:
-        pytest.skip(f"the golden files for {cpu!r} were recorded with torch's {recorded_on['capability']} kernels; "
+    recorded_with = recorded_on.get("capability", capability)  # files without the key: any capability
+    if WRITE and recorded_with != capability:
+        pytest.fail(f"{golden} holds files recorded with torch's {recorded_with} kernels, and this CPU runs "
+                    f"{capability}: delete that folder first to replace them, or make cpu_folder tell the two apart.")
+    if recorded_with != capability:
+        pytest.skip(f"the golden files for {cpu!r} were recorded with torch's {recorded_with} kernels; "
                     f"this CPU runs {capability}")
     run = tmp_path / name
     [final] = train([compose([*RUNS[name], "seed=1", "device=cpu", "checkpoint_every=100000"])], [run])
