@@ -1,4 +1,4 @@
-"""Golden runs: three short runs whose train.csv, eval.csv and final weights were committed in
+"""Golden runs: short runs whose train.csv, eval.csv and final weights were committed in
 tests/golden/<cpu>/ before a refactor; the same runs now must match them exactly (timing columns
 aside). A change of behaviour fails here; a deliberate one rewrites them with
 
@@ -36,6 +36,9 @@ RUNS = {
                                "algo.learning_starts=1000", "eval_every=1000", "eval_episodes=2", "log_every=500"],
     "dqn_smse_cartpole": ["algo=dqn", "loss=smse", "env=cartpole", "total_steps=3000", "algo.learning_starts=1000",
                           "eval_every=1000", "eval_episodes=2", "log_every=500"],
+    # the convolutional torso (EnsembleConv2d) and RMSprop, on MinAtar
+    "dqn_smse_minatar_breakout": ["algo=dqn", "loss=smse", "loss.T=20", "env=minatar_breakout", "total_steps=2000",
+                                  "algo.learning_starts=1000", "eval_every=1000", "eval_episodes=2", "log_every=500"],
 }
 WRITE = os.environ.get("ASYMQ_WRITE_GOLDEN") == "1"
 
@@ -61,8 +64,8 @@ def test_golden_run_is_unchanged(name, tmp_path):
     cpu = machine()["cpu"]
     golden = GOLDEN / cpu_folder(cpu) / name
     if not WRITE and not golden.exists():
-        recorded = sorted(p.name for p in GOLDEN.iterdir() if p.is_dir())
-        pytest.skip(f"no golden files for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
+        recorded = sorted(p.parent.name for p in GOLDEN.glob(f"*/{name}"))
+        pytest.skip(f"no golden files of {name} for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
     capability = torch.backends.cpu.get_cpu_capability()
     recorded_on = json.loads((golden / "model.json").read_text()) if golden.exists() else {}
     recorded_with = recorded_on.get("capability", capability)  # files without the key: any capability
