@@ -8,8 +8,9 @@ Floating-point kernels differ between CPU models, so each CPU model keeps its ow
 folder named after it (`intel-r-xeon-r-processor`, `amd-epyc`); on a CPU without a folder the
 comparison is skipped, saying so. One model name can cover CPUs whose torch kernels differ (an EPYC
 with AVX-512 beside one without), so model.json records torch's CPU capability (AVX2, AVX512) where
-it is known, and a CPU of another capability skips too. The AMD files match on two generations of
-AVX2 EPYC (family 23 and family 25). Write a new CPU's files only at a commit whose behaviour a
+it is known, and a CPU of another capability skips too. The AMD files of the MLP runs match on two
+generations of AVX2 EPYC (family 23 and family 25); the MinAtar run's (the one with convolutions) were
+recorded on family 25 and have not met a family 23 yet. Write a new CPU's files only at a commit whose behaviour a
 recorded CPU has just confirmed, and name that commit (it is written into model.json).
 """
 from __future__ import annotations
