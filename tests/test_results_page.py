@@ -22,7 +22,8 @@ def as_campaign_run(d: Path, precision: str = "fp32") -> Path:
     """What the recorder writes about where and how a campaign run trained: 1M steps in a pack of 5."""
     s = json.loads((d / "summary.json").read_text())
     s.update(step=1_000_000, total_steps=1_000_000, precision=precision, members=5,
-             segments=[{"from_step": 0, "commit": "a" * 40 + "+dirty", "machine": {"host": "vm", "cpu": "Xeon", "cores": 2}}])
+             segments=[{"from_step": 0, "commit": "a" * 40 + "+dirty", "machine": {"host": "vm", "cpu": "Xeon", "cores": 2},
+                        "members": 5}])
     (d / "summary.json").write_text(json.dumps(s))
     return d
 
@@ -81,14 +82,31 @@ def test_a_cell_short_of_its_planned_seeds_gets_no_verdict_and_pack_sizes_follow
     assert f"| {(6 * 0.6 + 3 * 0.4) * step / 10:.0f} | 6 → 3 |" in row  # member-steps/s weighted by steps
 
 
-def test_one_seed_per_arm_gives_the_difference_without_an_interval(results, tmp_path):
-    """A bootstrap over one seed redraws that seed every time: the page gives no interval for it."""
-    for seed in (2, 3, 4, 5):
+def test_a_segment_without_its_pack_size_shows_it_unknown(results, tmp_path):
+    """Summaries from before segments recorded "members": that pack size is "?", not the last one's,
+    and member-steps/s, which needs every segment's size, is not given."""
+    run = results / "stage1" / "mse_s1"
+    s = json.loads((run / "summary.json").read_text())
+    first = {k: v for k, v in s["segments"][0].items() if k != "members"}
+    s.update(members=1, segments=[first, {**first, "from_step": s["step"] // 2, "members": 1}])
+    (run / "summary.json").write_text(json.dumps(s))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    row = next(line for line in page.read_text().splitlines() if line.startswith("| stage1/mse_s1 |"))
+    assert "| 93 | – | ? → 1 |" in row
+
+
+@pytest.mark.parametrize("seeds, words, iqm", [(1, "1 seed", "1500 → 3300"), (2, "2 seeds", "1600 → 3400")])
+def test_fewer_than_three_seeds_per_arm_give_the_difference_without_an_interval(results, tmp_path, seeds, words, iqm):
+    """A bootstrap over one seed redraws that seed every time, and over two it has only three
+    resamples per arm: the page gives the difference and no interval for them."""
+    for seed in range(seeds + 1, 6):
         for arm in ("mse", "smse"):
             shutil.rmtree(results / "stage1" / f"{arm}_s{seed}")
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
-    assert "| 1800 (1 seed: no interval) | 1500 → 3300 | 1720 | no verdict yet: 1 of 5 seeds finished |" \
+    # 3300 - 1500, and (3300 + 3500) / 2 - (1500 + 1700) / 2
+    assert f"| 1800 ({words}: no interval) | {iqm} | 1720 | no verdict yet: {seeds} of 5 seeds finished |" \
         in page.read_text()
 
 
