@@ -8,9 +8,12 @@ Floating-point kernels differ between CPU models, so each CPU model keeps its ow
 folder named after it (`intel-r-xeon-r-processor`, `amd-epyc`); on a CPU without a folder the
 comparison is skipped, saying so. One model name can cover CPUs whose torch kernels differ (an EPYC
 with AVX-512 beside one without), so model.json records torch's CPU capability (AVX2, AVX512) where
-it is known, and a CPU of another capability skips too. The AMD files of the MLP runs match on two
-generations of AVX2 EPYC (family 23 and family 25); the MinAtar run's (the one with convolutions) were
-recorded on family 25 and have not met a family 23 yet. Write a new CPU's files only at a commit whose behaviour a
+it is known, and a CPU whose capability differs from its model folder's uses the folder with the
+capability appended (`amd-epyc-avx512`), or skips where that has no files. The `amd-epyc` files of the
+MLP runs match on two generations of AVX2 EPYC (family 23 and family 25); the MinAtar run's (the one
+with convolutions) were recorded on family 25 and have not met a family 23 yet. `amd-epyc-avx512` was
+recorded on a family 26 EPYC (AVX-512 with bf16), whose numbers match neither the AVX2 EPYC's nor the
+Xeon's. Write a new CPU's files only at a commit whose behaviour a
 recorded CPU has just confirmed, and name that commit (it is written into model.json).
 """
 from __future__ import annotations
@@ -55,6 +58,21 @@ def cpu_folder(cpu: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-")
 
 
+def recorded_capability(golden: Path) -> str | None:
+    """The torch CPU capability a run's files were recorded with (None: not recorded, or no files)."""
+    model = golden / "model.json"
+    return json.loads(model.read_text()).get("capability") if model.exists() else None
+
+
+def golden_dir(cpu: str, capability: str, name: str) -> Path:
+    """Where this CPU's files of a run are: the model's folder, unless that holds files of another
+    torch capability, in which case the model's folder with the capability appended."""
+    plain = GOLDEN / cpu_folder(cpu) / name
+    if plain.exists() and recorded_capability(plain) not in (None, capability):
+        return GOLDEN / f"{cpu_folder(cpu)}-{capability.lower()}" / name
+    return plain
+
+
 def csv_without_timing(path: Path) -> pd.DataFrame:
     df = pd.read_csv(path)
     return df.drop(columns=[c for c in TIMING_COLUMNS if c in df.columns])
@@ -63,19 +81,13 @@ def csv_without_timing(path: Path) -> pd.DataFrame:
 @pytest.mark.parametrize("name", sorted(RUNS))
 def test_golden_run_is_unchanged(name, tmp_path):
     cpu = machine()["cpu"]
-    golden = GOLDEN / cpu_folder(cpu) / name
+    capability = torch.backends.cpu.get_cpu_capability()
+    golden = golden_dir(cpu, capability, name)
     if not WRITE and not golden.exists():
         recorded = sorted(p.parent.name for p in GOLDEN.glob(f"*/{name}"))
-        pytest.skip(f"no golden files of {name} for this CPU ({cpu!r}); they are recorded for {', '.join(recorded)}")
-    capability = torch.backends.cpu.get_cpu_capability()
+        pytest.skip(f"no golden files of {name} for this CPU ({cpu!r}, torch's {capability} kernels); "
+                    f"they are recorded for {', '.join(recorded)}")
     recorded_on = json.loads((golden / "model.json").read_text()) if golden.exists() else {}
-    recorded_with = recorded_on.get("capability", capability)  # files without the key: any capability
-    if WRITE and recorded_with != capability:
-        pytest.fail(f"{golden} holds files recorded with torch's {recorded_with} kernels, and this CPU runs "
-                    f"{capability}: delete that folder first to replace them, or make cpu_folder tell the two apart.")
-    if recorded_with != capability:
-        pytest.skip(f"the golden files for {cpu!r} were recorded with torch's {recorded_with} kernels; "
-                    f"this CPU runs {capability}")
     run = tmp_path / name
     [final] = train([compose([*RUNS[name], "seed=1", "device=cpu", "checkpoint_every=100000"])], [run])
     assert final is not None
