@@ -12,8 +12,11 @@ it is known, and a CPU whose capability differs from its model folder's uses the
 capability appended (`amd-epyc-avx512`), or skips where that has no files. The `amd-epyc` files of the
 MLP runs match on two generations of AVX2 EPYC (family 23 and family 25); the MinAtar run's (the one
 with convolutions) were recorded on family 25 and have not met a family 23 yet. `amd-epyc-avx512` was
-recorded on a family 26 EPYC (AVX-512 with bf16), whose numbers match neither the AVX2 EPYC's nor the
-Xeon's. Write a new CPU's files only at a commit whose behaviour a
+recorded on a family 25, model 17 EPYC (Zen 4: AVX-512 with bf16), whose numbers match neither the
+AVX2 EPYC's nor the Xeon's; a Zen 5 (family 26, also AVX512 to torch) has not met them yet. model.json
+records the CPU's family and model where /proc/cpuinfo gives them, and a mismatch on a CPU other
+than the recorded one says so: at a commit whose training code a recorded CPU still confirms, that
+CPU's kernels differ and it needs a folder of its own. Write a new CPU's files only at a commit whose behaviour a
 recorded CPU has just confirmed, and name that commit (it is written into model.json).
 """
 from __future__ import annotations
@@ -29,7 +32,7 @@ import pytest
 import torch
 
 from asymq.config import compose
-from asymq.recorder import TIMING_COLUMNS, machine, source_commit
+from asymq.recorder import TIMING_COLUMNS, cpuinfo, machine, source_commit
 from asymq.train import train
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -73,6 +76,13 @@ def golden_dir(cpu: str, capability: str, name: str) -> Path:
     return plain
 
 
+def cpu_id() -> str | None:
+    """The CPU's family and model ("25/17"), where /proc/cpuinfo gives them: one model name covers
+    several generations."""
+    info = cpuinfo()
+    return f"{info['cpu family']}/{info['model']}" if "cpu family" in info and "model" in info else None
+
+
 def csv_without_timing(path: Path) -> pd.DataFrame:
     df = pd.read_csv(path)
     return df.drop(columns=[c for c in TIMING_COLUMNS if c in df.columns])
@@ -95,10 +105,17 @@ def test_golden_run_is_unchanged(name, tmp_path):
         golden.mkdir(parents=True, exist_ok=True)
         for csv in ("train.csv", "eval.csv"):
             csv_without_timing(run / csv).to_csv(golden / csv, index=False)
-        record = {"cpu": cpu, "capability": capability, "commit": source_commit(),
+        record = {"cpu": cpu, "cpu_id": cpu_id(), "capability": capability, "commit": source_commit(),
                   "tensors": fingerprint(run / "model.pt")}
         (golden / "model.json").write_text(json.dumps(record, indent=1))
         return
+    here, there = cpu_id(), recorded_on.get("cpu_id")
+    other = (f" These files were recorded on CPU family/model {there} and this one is {here}: if the "
+             f"training code is unchanged since {recorded_on.get('commit', '?')[:7]}, its kernels differ "
+             f"and it needs a folder of its own (see this file's docstring).") if there and here != there else ""
     for csv in ("train.csv", "eval.csv"):
-        pd.testing.assert_frame_equal(csv_without_timing(run / csv), pd.read_csv(golden / csv), check_exact=True)
-    assert fingerprint(run / "model.pt") == recorded_on["tensors"]
+        try:
+            pd.testing.assert_frame_equal(csv_without_timing(run / csv), pd.read_csv(golden / csv), check_exact=True)
+        except AssertionError as e:
+            raise AssertionError(f"{csv} of {name} differs from {golden}.{other}\n{e}") from None
+    assert fingerprint(run / "model.pt") == recorded_on["tensors"], f"the weights of {name} differ.{other}"
