@@ -79,6 +79,14 @@ def cpu_name() -> str:
     return cpuinfo().get("model name") or platform.processor() or "unknown CPU"
 
 
+def cpu_id(text: str | None = None) -> str | None:
+    """An x86 CPU's family and model from /proc/cpuinfo (or ``text``), as "25/17"; None elsewhere. One
+    model name covers generations that train at very different speeds and round differently (an
+    "AMD EPYC" is a Zen 1, 3, 4 or 5: docs/benchmarks.md#campaign-pace)."""
+    info = cpuinfo(text)
+    return f"{info['cpu family']}/{info['model']}" if "cpu family" in info and "model" in info else None
+
+
 BF16_FLAGS = ("amx_bf16", "avx512_bf16", "bf16")  # x86 AMX and AVX-512 (cpuinfo "flags"); Arm ("Features")
 
 
@@ -98,9 +106,10 @@ EMULATED_BF16 = ("this CPU ({cpu}) has neither AMX-BF16 nor AVX512-BF16 (no amx_
 
 
 def machine() -> dict[str, Any]:
-    """Where a segment of a run trained: host, CPU model, usable cores."""
+    """Where a segment of a run trained: host, CPU model (and x86 family/model), usable cores."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return {"host": platform.node(), "cpu": cpu_name(), "cores": cores}
+    ident = cpu_id()
+    return {"host": platform.node(), "cpu": cpu_name(), **({"cpu_id": ident} if ident else {}), "cores": cores}
 
 
 def wandb_run_id(run_dir: Path) -> str:

@@ -32,7 +32,7 @@ import pytest
 import torch
 
 from asymq.config import compose
-from asymq.recorder import TIMING_COLUMNS, cpuinfo, machine, source_commit
+from asymq.recorder import TIMING_COLUMNS, cpu_id, machine, source_commit
 from asymq.train import train
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -74,13 +74,6 @@ def golden_dir(cpu: str, capability: str, name: str) -> Path:
     if plain.exists() and recorded_capability(plain) not in (None, capability):
         return GOLDEN / f"{cpu_folder(cpu)}-{capability.lower()}" / name
     return plain
-
-
-def cpu_id() -> str | None:
-    """The CPU's family and model ("25/17"), where /proc/cpuinfo gives them: one model name covers
-    several generations."""
-    info = cpuinfo()
-    return f"{info['cpu family']}/{info['model']}" if "cpu family" in info and "model" in info else None
 
 
 def csv_without_timing(path: Path) -> pd.DataFrame:

@@ -11,7 +11,7 @@ import torch
 from asymq.buffer import Batch
 from asymq.config import compose
 from asymq.nets import EnsembleConv2d, EnsembleLinear
-from asymq.recorder import native_bf16
+from asymq.recorder import cpu_id, native_bf16
 from asymq.train import ConfigError, build_loss, make_agent, set_numerics, train, validate
 from asymq import envs
 
@@ -136,3 +136,9 @@ def test_bf16_on_a_cpu_that_emulates_it_warns_with_the_fix(precision, native, wa
     assert bool(slow) == warned
     if warned:
         assert "neither AMX-BF16 nor AVX512-BF16" in slow[0] and slow[0].endswith("precision=fp32 trains faster on this machine.")
+
+
+def test_cpu_id_is_the_x86_family_and_model_of_the_first_processor():
+    zen4 = "processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\nmodel name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 26\n"
+    assert cpu_id(zen4) == "25/17"
+    assert cpu_id("processor\t: 0\nFeatures\t: fp asimd\nCPU part\t: 0xd40\n") is None  # Arm: no x86 family

@@ -96,6 +96,20 @@ def test_a_segment_without_its_pack_size_shows_it_unknown(results, tmp_path):
     assert "| 93 | – | ? → 1 |" in row
 
 
+def test_a_run_resumed_on_another_cpu_generation_names_both(results, tmp_path):
+    """One model name covers CPUs that train at very different speeds ("AMD EPYC": Zen 1 to 5): a run
+    that resumed on another lists each machine, with the x86 family/model the recorder notes."""
+    run = results / "stage1" / "mse_s1"
+    s = json.loads((run / "summary.json").read_text())
+    epyc = {"host": "vm", "cpu": "AMD EPYC", "cpu_id": "25/17", "cores": 2}
+    s["segments"].append({**s["segments"][0], "from_step": s["step"] // 2, "machine": epyc})
+    (run / "summary.json").write_text(json.dumps(s))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    row = next(line for line in page.read_text().splitlines() if line.startswith("| stage1/mse_s1 |"))
+    assert "| AMD EPYC (family/model 25/17), 2 cores; Xeon, 2 cores |" in row
+
+
 @pytest.mark.parametrize("seeds, words, iqm", [(1, "1 seed", "1500 → 3300"), (2, "2 seeds", "1600 → 3400")])
 def test_fewer_than_three_seeds_per_arm_give_the_difference_without_an_interval(results, tmp_path, seeds, words, iqm):
     """A bootstrap over one seed redraws that seed every time, and over two it has only three

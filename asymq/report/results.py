@@ -268,6 +268,12 @@ def short_commit(commit: str | None) -> str:
     return "?" if not commit else commit[:12] + ("+dirty" if commit.endswith("+dirty") else "")
 
 
+def machine_label(m: dict) -> str:
+    """A segment's machine as the run table shows it: CPU model, x86 family/model where recorded, cores."""
+    ident = f" (family/model {m['cpu_id']})" if m.get("cpu_id") else ""
+    return f"{m.get('cpu', '?')}{ident}, {m.get('cores', '?')} cores"
+
+
 def run_rows(runs) -> list[list[str]]:
     """Per finished run: where, how long, how fast, at what precision, on which machine and commit."""
     rows = []
@@ -275,8 +281,7 @@ def run_rows(runs) -> list[list[str]]:
         s = read_summary(Path(r.run_dir)) or {}
         segments = s.get("segments") or []
         commits = sorted({short_commit(g.get("commit")) for g in segments}) or ["(not recorded)"]
-        machines = sorted({f"{g['machine'].get('cpu', '?')}, {g['machine'].get('cores', '?')} cores"
-                           for g in segments if g.get("machine")}) or ["(not recorded)"]
+        machines = sorted({machine_label(g["machine"]) for g in segments if g.get("machine")}) or ["(not recorded)"]
         wall = float(s.get("wall_time_s") or math.nan)
         members = int(s.get("members") or 1)
         # pack sizes per start or resume (a relaunch can re-split a pack): member-steps weighted by steps.
