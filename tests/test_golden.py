@@ -16,8 +16,9 @@ recorded on a family 25, model 17 EPYC (Zen 4: AVX-512 with bf16), whose numbers
 AVX2 EPYC's nor the Xeon's; a Zen 5 (family 26, also AVX512 to torch) has not met them yet. model.json
 records the CPU's family and model where /proc/cpuinfo gives them, and a mismatch on a CPU other
 than the recorded one says so: at a commit whose training code a recorded CPU still confirms, that
-CPU's kernels differ and it needs a folder of its own. Write a new CPU's files only at a commit whose behaviour a
-recorded CPU has just confirmed, and name that commit (it is written into model.json).
+CPU's kernels differ and it needs a folder of its own. Write a new CPU's files only at a commit
+whose behaviour a recorded CPU has just confirmed, and name that commit (it is written into
+model.json).
 """
 from __future__ import annotations
 
