@@ -22,6 +22,7 @@ import argparse
 import csv
 import os
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -218,6 +219,28 @@ def slow_bf16(names: list[str], overrides: list[str]) -> list[str]:
             if "bf16" in ({forced} if forced else {j["precision"] for j in jobs})]
 
 
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR2)
+
+
+def sweep(stage: str, overrides: list[str], env: dict) -> int:
+    """Train the stage (``python -m asymq campaign=<stage>``) and return its exit status. A stop signal
+    sent to the runner, alone or with its whole process group (Ctrl-C, ``kill -- -PGID``), is handed to
+    the sweep, whose packs checkpoint and stop, and the runner lives on to collect and write
+    standing.md. The sweep may so get the signal twice; that is harmless, since it only sets a flag."""
+    proc = subprocess.Popen([sys.executable, "-m", "asymq", f"campaign={stage}", *overrides], env=env)
+
+    def forward(signum: int, frame: object) -> None:
+        if proc.poll() is None:
+            proc.send_signal(signum)
+
+    previous = {s: signal.signal(s, forward) for s in STOP_SIGNALS}
+    try:
+        return proc.wait()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m asymq.campaign", description=__doc__.split("\n\n")[0])
     parser.add_argument("args", nargs="+", help="stages (" + ", ".join(stages()) + "), then Hydra overrides (k=v)")
@@ -254,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"campaign {stage}: restored {len(restored)} finished runs from {results}", flush=True)
         if not ns.collect_only:
             print(describe(stage, stage_dir), flush=True)
-            status = subprocess.call([sys.executable, "-m", "asymq", f"campaign={stage}", *overrides], env=env)
+            status = sweep(stage, overrides, env)
         copied = collect(stage_dir, results)
         write_standing(stage_dir, results)
         done = sum(finished(d) for d in run_dirs(stage_dir))

@@ -108,6 +108,26 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
         {p.relative_to(stage): b for p, b in before.items()}
 
 
+def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_standing(tmp_path):
+    """``kill -- -PGID`` (or Ctrl-C) reaches runner, sweep and packs at once: the runs checkpoint, and the
+    runner outlives the signal to write results/<stage>/standing.md."""
+    proc = subprocess.Popen(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    stage, deadline = tmp_path / "campaign" / "tiny", time.time() + 300
+    while not any((summary(d) if (d / "summary.json").exists() else {}).get("checkpoint_step")
+                  for d in stage.glob("*/")):
+        assert proc.poll() is None and time.time() < deadline
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGTERM)
+    out = proc.communicate(timeout=120)[0]
+    assert proc.returncode != 0 and "(sweep exit status" in out, out[-3000:]
+    runs = [d for d in stage.glob("*/") if (d / ".hydra").exists()]
+    assert runs and all(summary(d)["status"] == "interrupted" for d in runs), out[-3000:]
+    written = (tmp_path / "results" / "tiny" / "standing.md").read_text()
+    assert all(f"| {d.name} | interrupted | " in written for d in runs)
+    assert all(f"| {summary(d)['checkpoint_step']:,} |" in written for d in runs)  # where each resumes
+
+
 def test_an_unknown_stage_is_one_sentence(tmp_path):
     out = subprocess.run(runner(tmp_path, "stage9"), cwd=tmp_path, env=env(tmp_path), capture_output=True,
                          text=True, timeout=60)
