@@ -30,6 +30,45 @@ def env(tmp_path: Path) -> dict:
     return {**os.environ, "ASYMQ_CAMPAIGN_DIR": str(tmp_path / "campaign"), "WANDB_MODE": "disabled"}
 
 
+def start(tmp_path: Path, *args: str, stderr: int = subprocess.PIPE) -> subprocess.Popen:
+    """The runner in a session of its own, so that ``kill_group`` reaches its sweep and packs too."""
+    return subprocess.Popen(runner(tmp_path, *args), cwd=tmp_path, env=env(tmp_path), start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=stderr, text=True)
+
+
+def kill_group(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def call(tmp_path: Path, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """The runner to its end. Past ``timeout`` (or on any error) its whole process group is killed: a
+    starved test leaves no sweep training behind it."""
+    proc = start(tmp_path, *args)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    finally:
+        kill_group(proc)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def at_first_checkpoint(tmp_path: Path) -> subprocess.Popen:
+    """The tiny stage's runner (stderr into stdout), still running once one of its runs has checkpointed."""
+    proc, stage = start(tmp_path, "tiny", stderr=subprocess.STDOUT), tmp_path / "campaign" / "tiny"
+    deadline = time.time() + 300
+    try:
+        while not any((summary(d) if (d / "summary.json").exists() else {}).get("checkpoint_step")
+                      for d in stage.glob("*/")):
+            assert proc.poll() is None and time.time() < deadline
+            time.sleep(0.2)
+    except BaseException:
+        kill_group(proc)
+        raise
+    return proc
+
+
 def csv_bytes(root: Path) -> dict:
     return {p: p.read_bytes() for p in sorted(root.rglob("*.csv"))}
 
@@ -50,24 +89,16 @@ def test_every_stage_composes_into_valid_runs_outside_the_work_tree(stage, tmp_p
 
 
 def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tmp_path):
-    proc = subprocess.Popen(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    first = proc.stdout.readline()
+    proc = at_first_checkpoint(tmp_path)
+    kill_group(proc)  # the machine goes away: runner, sweep and packs at once
+    first = proc.communicate()[0].splitlines()[0]
     assert "no run dirs" in first and "every run starts at step 0" in first
     stage = tmp_path / "campaign" / "tiny"
-    deadline = time.time() + 300
-    while not any((summary(d) if (d / "summary.json").exists() else {}).get("checkpoint_step")
-                  for d in stage.glob("*/")):
-        assert proc.poll() is None and time.time() < deadline
-        time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGKILL)  # the machine goes away: runner, sweep and packs at once
-    proc.wait()
     assert not (tmp_path / "results" / "tiny").exists()
-    standing = subprocess.run(runner(tmp_path, "tiny", "--status"), env=env(tmp_path), capture_output=True, text=True)
+    standing = call(tmp_path, "tiny", "--status")
     assert standing.returncode == 0 and "0/4 runs finished" in standing.stdout, standing.stderr
     assert ", checkpoint " in standing.stdout  # the step a relaunch resumes from
-    collected = subprocess.run(runner(tmp_path, "tiny", "--collect-only"), env=env(tmp_path), capture_output=True,
-                               text=True)
+    collected = call(tmp_path, "tiny", "--collect-only")
     assert collected.returncode == 0 and "copied 0 into" in collected.stdout, collected.stderr
     written = (tmp_path / "results" / "tiny" / "standing.md").read_text()  # for the results page
     rows = [line for line in written.splitlines() if line.startswith("| algo=")]
@@ -75,8 +106,7 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
     steps = [summary(d).get("checkpoint_step") for d in stage.glob("*/") if (d / "summary.json").exists()]
     assert all(f"| {s:,} |" in written for s in steps if s)  # the step each resumes from
 
-    again = subprocess.run(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), capture_output=True,
-                           text=True, timeout=600)
+    again = call(tmp_path, "tiny", timeout=600)
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     assert "resume from their checkpoints (steps" in again.stdout
     runs = sorted(stage.glob("*/summary.json"))
@@ -89,20 +119,18 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
         assert (copied / "eval.csv").read_bytes() == (run / "eval.csv").read_bytes()
     assert "copied 4 into" in again.stdout
     assert not (results / "standing.md").exists()  # every run finished: nothing stands open
-    standing = subprocess.run(runner(tmp_path, "tiny", "--status"), env=env(tmp_path), capture_output=True, text=True)
+    standing = call(tmp_path, "tiny", "--status")
     assert "4/4 runs finished" in standing.stdout and standing.stdout.count(": finished, 2,000/2,000 steps") == 4
 
     before = csv_bytes(stage)
-    done = subprocess.run(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), capture_output=True,
-                          text=True, timeout=300)
+    done = call(tmp_path, "tiny", timeout=300)
     assert done.returncode == 0 and "4 finished (skipped)" in done.stdout and "copied 0 into" in done.stdout
     assert csv_bytes(stage) == before
 
     # a fresh machine: the campaign dir is gone, results/ (committed) holds the finished runs
     import shutil
     shutil.rmtree(tmp_path / "campaign")
-    fresh = subprocess.run(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), capture_output=True,
-                           text=True, timeout=300)
+    fresh = call(tmp_path, "tiny", timeout=300)
     assert fresh.returncode == 0 and "restored 4 finished runs" in fresh.stdout and "4 finished (skipped)" in fresh.stdout
     assert {p.relative_to(stage): b for p, b in csv_bytes(stage).items()} == \
         {p.relative_to(stage): b for p, b in before.items()}
@@ -111,15 +139,12 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
 def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_standing(tmp_path):
     """``kill -- -PGID`` (or Ctrl-C) reaches runner, sweep and packs at once: the runs checkpoint, and the
     runner outlives the signal to write results/<stage>/standing.md."""
-    proc = subprocess.Popen(runner(tmp_path, "tiny"), cwd=tmp_path, env=env(tmp_path), start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    stage, deadline = tmp_path / "campaign" / "tiny", time.time() + 300
-    while not any((summary(d) if (d / "summary.json").exists() else {}).get("checkpoint_step")
-                  for d in stage.glob("*/")):
-        assert proc.poll() is None and time.time() < deadline
-        time.sleep(0.2)
+    proc, stage = at_first_checkpoint(tmp_path), tmp_path / "campaign" / "tiny"
     os.killpg(proc.pid, signal.SIGTERM)
-    out = proc.communicate(timeout=120)[0]
+    try:
+        out = proc.communicate(timeout=120)[0]
+    finally:
+        kill_group(proc)
     assert proc.returncode != 0 and "(sweep exit status" in out, out[-3000:]
     runs = [d for d in stage.glob("*/") if (d / ".hydra").exists()]
     assert runs and all(summary(d)["status"] == "interrupted" for d in runs), out[-3000:]
@@ -129,8 +154,7 @@ def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_s
 
 
 def test_an_unknown_stage_is_one_sentence(tmp_path):
-    out = subprocess.run(runner(tmp_path, "stage9"), cwd=tmp_path, env=env(tmp_path), capture_output=True,
-                         text=True, timeout=60)
+    out = call(tmp_path, "stage9", timeout=60)
     assert out.returncode == 2 and "unknown campaign stage stage9; choose from" in out.stderr
     assert not (tmp_path / "campaign").exists()
 
