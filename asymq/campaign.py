@@ -219,7 +219,7 @@ def slow_bf16(names: list[str], overrides: list[str]) -> list[str]:
             if "bf16" in ({forced} if forced else {j["precision"] for j in jobs})]
 
 
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR2)
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR2)  # trainer.StopSignals' (not imported: it loads the envs)
 
 
 def sweep(stage: str, overrides: list[str], env: dict) -> int:
