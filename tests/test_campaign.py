@@ -146,11 +146,14 @@ def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_s
     finally:
         kill_group(proc)
     assert proc.returncode != 0 and "(sweep exit status" in out, out[-3000:]
-    runs = [d for d in stage.glob("*/") if (d / ".hydra").exists()]
-    assert runs and all(summary(d)["status"] == "interrupted" for d in runs), out[-3000:]
     written = (tmp_path / "results" / "tiny" / "standing.md").read_text()
+    rows = [line for line in written.splitlines() if line.startswith("| algo=")]
+    assert rows and len(rows) == len(list(stage.glob("*/.hydra")))  # one per run dir
+    runs = [d for d in stage.glob("*/") if (d / "summary.json").exists()]  # a run may not have begun yet
+    assert runs and all(summary(d)["status"] == "interrupted" for d in runs), out[-3000:]
     assert all(f"| {d.name} | interrupted | " in written for d in runs)
-    assert all(f"| {summary(d)['checkpoint_step']:,} |" in written for d in runs)  # where each resumes
+    steps = [summary(d).get("checkpoint_step") for d in runs]
+    assert all(f"| {s:,} |" in written for s in steps if s)  # where each resumes
 
 
 def test_an_unknown_stage_is_one_sentence(tmp_path):
