@@ -225,8 +225,9 @@ def main() -> None:
         trainer = build(overrides, args.members, Path(tmp))
         phases = phase_breakdown(trainer, args.steps, args.warmup)
         prof = update_profile(trainer, args.iters)  # on the buffer the run filled
+    precision = next((o.split("=", 1)[1] for o in reversed(overrides) if o.startswith("precision=")), "fp32")
     print(f"One training step, {' '.join([*defaults, *args.overrides])}, E={args.members}, "
-          f"{args.precision}, cpu, 1 thread ({args.steps} trained steps after {args.warmup} random)")
+          f"{precision}, cpu, 1 thread ({args.steps} trained steps after {args.warmup} random)")
     print(f"  {'phase':48s} {'ms/env step':>11s} {'share':>6s}")
     for k in ("env", "act", "buffer", "target", "critic", "actor", "adam", "polyak", "log", "loop"):
         v = phases.get(k, 0.0)
