@@ -1,0 +1,7 @@
+- env=walker2d
+- algo=ddpg
+- precision=bf16
+- loss=smse
+- loss.T=3
+- campaign=stage2
+- seed=5

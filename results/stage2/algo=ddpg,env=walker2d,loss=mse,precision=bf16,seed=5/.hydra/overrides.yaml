@@ -1,0 +1,6 @@
+- env=walker2d
+- algo=ddpg
+- precision=bf16
+- loss=mse
+- campaign=stage2
+- seed=5
