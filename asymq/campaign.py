@@ -15,6 +15,9 @@ and summary.json — are copied into ``results/<stage>/<run>/``, to be committed
 models stay in the campaign dir. On a fresh machine the committed copies are put back into the
 campaign dir first, so a finished run is never trained twice. Where the unfinished runs stand when
 the runner stops (or after ``--collect-only``) goes to ``results/<stage>/standing.md``, for the page.
+
+Overrides of the stage's own keys select runs from its plan (``seed=4,5``, ``algo=td3``) and never
+change one; a value no planned run has is refused (docs/campaign.md#pieces-that-fit-the-machine).
 """
 from __future__ import annotations
 
@@ -46,22 +49,67 @@ def stages() -> list[str]:
     return sorted(p.stem for p in CONF.glob("*.yaml") if not p.stem.startswith("_"))
 
 
-def stage_jobs(names: list[str] | None = None) -> dict[str, list[dict[str, str]]]:
-    """Each campaign stage's jobs (its preset's grids expanded; all stages but ``tiny`` unless
-    ``names``), as {key: value} overrides; every job names its precision (the sweep's, else the
-    preset's, else its base's)."""
+def planned(stage: str) -> list[list[str]]:
+    """A stage's jobs as its sweep expands them, each a list of ``key=value`` overrides (the run
+    dirs' names)."""
     from omegaconf import OmegaConf
 
-    from asymq.config import option_value
     from hydra_plugins.asymq_plugins.union_sweeper import expand
+
+    sweeper = OmegaConf.load(CONF / f"{stage}.yaml").hydra.sweeper
+    return expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])
+
+
+def stage_jobs(names: list[str] | None = None) -> dict[str, list[dict[str, str]]]:
+    """Each campaign stage's jobs (all stages but ``tiny`` unless ``names``), as {key: value}
+    overrides in ``planned``'s order; every job names its precision (the sweep's, else the preset's,
+    else its base's)."""
+    from asymq.config import option_value
 
     out = {}
     for stage in names or [s for s in stages() if s != "tiny"]:
-        sweeper = OmegaConf.load(CONF / f"{stage}.yaml").hydra.sweeper
         precision = str(option_value("campaign", stage, "precision") or "fp32")
-        out[stage] = [{"precision": precision, **dict(o.split("=", 1) for o in job)}
-                      for job in expand(dict(sweeper.params), list(sweeper.get("grids") or []), [])]
+        out[stage] = [{"precision": precision, **dict(o.split("=", 1) for o in job)} for job in planned(stage)]
     return out
+
+
+def select(stage: str, overrides: list[str]) -> tuple[list[list[str]], list[str]]:
+    """The stage's planned jobs that the command line picks, and the rest of the command line.
+
+    A value given for one of the stage's own keys (``seed=4,5``, ``algo=td3``, ``loss.T=3``) selects
+    the planned runs that have it; it never changes a run, as a plain Hydra override would (in
+    stage 3, ``algo=td3`` would also turn SAC-S's grid, with its T = 5, into a TD3 run that is not in
+    the plan). Other overrides (``hydra.launcher.max_members=1``) pass on unchanged. Raises
+    ValueError, naming the values the stage has, when no planned run matches."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import OverrideType
+
+    jobs, raw = stage_jobs([stage])[stage], planned(stage)
+    keys = {k for job in jobs for k in job}
+    wanted, rest = {}, []
+    for text, o in zip(overrides, OverridesParser.create().parse_overrides(list(overrides))):
+        if o.key_or_group in keys and o.type is OverrideType.CHANGE:
+            wanted[o.key_or_group] = (set(o.sweep_string_iterator()) if o.is_sweep_override()
+                                      else {o.get_value_element_as_str()})
+        else:
+            rest.append(text)
+    chosen = [r for r, job in zip(raw, jobs) if all(job.get(k) in values for k, values in wanted.items())]
+    if not chosen:
+        has = "; ".join(f"{k} in {{{', '.join(sorted({job[k] for job in jobs if k in job}))}}}" for k in wanted)
+        given_ = " ".join(f"{k}={','.join(sorted(v))}" for k, v in wanted.items())
+        raise ValueError(f"campaign {stage} has no run with {given_} (its runs have {has}); give values "
+                         f"from its plan to select runs, or write a new preset in conf/campaign/ for "
+                         "another experiment.")
+    return chosen, rest
+
+
+def as_grids(jobs: list[list[str]]) -> str:
+    """A ``hydra.sweeper.grids`` override that makes the union sweep run exactly ``jobs`` (values
+    quoted, so each comes back as written)."""
+    def quote(value: str) -> str:
+        return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+    grids = ("{" + ",".join(f"{k}:{quote(v)}" for k, v in (o.split("=", 1) for o in job)) + "}" for job in jobs)
+    return "hydra.sweeper.grids=[" + ",".join(grids) + "]"
 
 
 def run_dirs(stage_dir: Path) -> list[Path]:
@@ -261,6 +309,13 @@ def main(argv: list[str] | None = None) -> int:
     if ns.status:
         print("\n".join(standing(stage, campaign_dir() / stage) for stage in names))
         return 0
+    picks = {}
+    for stage in [] if ns.collect_only else names:
+        try:
+            picks[stage] = select(stage, overrides)
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
     slow = [] if ns.collect_only or ns.allow_slow_bf16 else slow_bf16(names, overrides)
     if slow:
         one = len(slow) == 1
@@ -277,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"campaign {stage}: restored {len(restored)} finished runs from {results}", flush=True)
         if not ns.collect_only:
             print(describe(stage, stage_dir), flush=True)
-            status = sweep(stage, overrides, env)
+            jobs, rest = picks[stage]  # rest == overrides: nothing selected, the whole plan runs
+            status = sweep(stage, overrides if rest == overrides else [as_grids(jobs), *rest], env)
         copied = collect(stage_dir, results)
         write_standing(stage_dir, results)
         done = sum(finished(d) for d in run_dirs(stage_dir))

@@ -198,3 +198,43 @@ def test_a_bf16_stage_on_a_cpu_that_emulates_bf16_is_refused_before_anything_sta
     assert campaign.slow_bf16(["stage2"], ["device=cuda"]) == []
     monkeypatch.setattr(campaign, "native_bf16", lambda: True)
     assert campaign.slow_bf16(["stage2", "stage3"], []) == []
+
+
+def test_the_command_line_selects_planned_runs_and_never_makes_new_ones():
+    """A value of a stage's own key picks runs from its plan. As a plain Hydra override, stage 3's
+    ``algo=td3`` would also turn SAC-S's grid (T = 5) into a TD3+SMSE run at T = 5, and stage 1's
+    ``seed=3`` would add bias-measuring runs at seed 3: neither is in the plan."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from hydra_plugins.asymq_plugins.union_sweeper import expand
+
+    td3, rest = campaign.select("stage3", ["algo=td3", "hydra.launcher.max_members=1"])
+    assert rest == ["hydra.launcher.max_members=1"]  # not a key of the plan: passed on
+    runs = [dict(o.split("=", 1) for o in job) for job in td3]
+    assert len(runs) == 10 and {r["algo"] for r in runs} == {"td3"}
+    assert sorted({(r["loss"], r.get("loss.T")) for r in runs}) == [("mse", None), ("smse", "3")]
+    seed3, _ = campaign.select("stage1", ["seed=3"])
+    assert sorted(",".join(sorted(job)) for job in seed3) == [
+        "algo=ddpg,env=hopper,loss.T=3,loss=smse,seed=3", "algo=ddpg,env=hopper,loss=mse,seed=3"]
+    assert campaign.select("stage4", ["hydra.launcher.max_members=1"]) == (campaign.planned("stage4"),
+                                                                          ["hydra.launcher.max_members=1"])
+    for stage in campaign.stages():  # the sweep, given the selection as grids, runs exactly those jobs
+        jobs, _ = campaign.select(stage, ["seed=1,2"])
+        grids = OverridesParser.create().parse_overrides([campaign.as_grids(jobs)])[0].value()
+        assert expand({}, grids, []) == jobs
+    with pytest.raises(ValueError, match=r"campaign stage4 has no run with seed=6 \(its runs have seed in "
+                                         r"\{1, 2, 3, 4, 5\}\)"):
+        campaign.select("stage4", ["seed=6"])
+
+
+def test_a_value_outside_the_plan_is_refused_before_anything_starts(tmp_path):
+    out = call(tmp_path, "tiny", "algo=td3", timeout=60)
+    assert out.returncode == 2 and out.stderr.startswith("error: campaign tiny has no run with algo=td3")
+    assert not (tmp_path / "campaign").exists() and not (tmp_path / "results").exists()
+
+
+def test_a_selected_run_trains_alone_under_its_planned_name(tmp_path):
+    out = call(tmp_path, "tiny", "seed=2", "loss=mse", timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert [d.name for d in campaign.run_dirs(tmp_path / "campaign" / "tiny")] == ["algo=ddpg,env=pendulum,loss=mse,seed=2"]
+    assert [d.name for d in campaign.run_dirs(tmp_path / "results" / "tiny")] == ["algo=ddpg,env=pendulum,loss=mse,seed=2"]
