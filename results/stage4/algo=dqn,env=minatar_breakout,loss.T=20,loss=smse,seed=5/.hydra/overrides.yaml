@@ -1,0 +1,6 @@
+- env=minatar_breakout
+- algo=dqn
+- loss=smse
+- loss.T=20
+- campaign=stage4
+- seed=5

@@ -1,0 +1,5 @@
+- env=minatar_breakout
+- algo=dqn
+- loss=mse
+- campaign=stage4
+- seed=5
