@@ -64,13 +64,15 @@ def stage_jobs(names: list[str] | None = None) -> dict[str, list[dict[str, str]]
     """Each campaign stage's jobs (all stages but ``tiny`` unless ``names``), as {key: value}
     overrides in ``planned``'s order; every job names its precision (the sweep's, else the preset's,
     else its base's)."""
+    return {stage: as_dicts(stage, planned(stage)) for stage in names or [s for s in stages() if s != "tiny"]}
+
+
+def as_dicts(stage: str, jobs: list[list[str]]) -> list[dict[str, str]]:
+    """``planned`` jobs as {key: value}, each naming its precision (see ``stage_jobs``)."""
     from asymq.config import option_value
 
-    out = {}
-    for stage in names or [s for s in stages() if s != "tiny"]:
-        precision = str(option_value("campaign", stage, "precision") or "fp32")
-        out[stage] = [{"precision": precision, **dict(o.split("=", 1) for o in job)} for job in planned(stage)]
-    return out
+    precision = str(option_value("campaign", stage, "precision") or "fp32")
+    return [{"precision": precision, **dict(o.split("=", 1) for o in job)} for job in jobs]
 
 
 def select(stage: str, overrides: list[str]) -> tuple[list[list[str]], list[str]]:
@@ -84,7 +86,8 @@ def select(stage: str, overrides: list[str]) -> tuple[list[list[str]], list[str]
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import OverrideType
 
-    jobs, raw = stage_jobs([stage])[stage], planned(stage)
+    raw = planned(stage)
+    jobs = as_dicts(stage, raw)
     keys = {k for job in jobs for k in job}
     wanted, rest = {}, []
     for text, o in zip(overrides, OverridesParser.create().parse_overrides(list(overrides))):
