@@ -415,7 +415,12 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     if runs is not None and len(runs.ok):
         header = ["run", "seed", "final return", "wall h", "env steps/s", "member-steps/s (pack)", "pack size",
                   "precision", "machine", "asymq commit"]
-        lines += ["## Every run", "", table_md(header, run_rows(runs))]
+        legend = ("Wall h is the run's training time summed over its segments (evaluations and checkpoints "
+                  "included, the time between a stop and its resume not); env steps/s is its env steps over that "
+                  "time, so it is lower than the median `sps` of train.csv that the notes quote. "
+                  "Member-steps/s counts the steps of every run in the run's pack, weighted by segment; pack "
+                  "size lists the pack's size per segment where a relaunch re-split it.")
+        lines += ["## Every run", "", legend, "", table_md(header, run_rows(runs))]
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text("\n".join(lines))
     return page
