@@ -135,7 +135,7 @@ def test_verdicts(lo, hi, paper, words):
     assert verdict(lo, hi, paper, 5) == words
 
 
-SHORT = "1M of the paper's 5M steps"
+SHORT = "1M of the paper's protocol's 5M steps"
 
 
 @pytest.mark.parametrize("lo, hi, paper, words", [
@@ -226,5 +226,5 @@ def test_stage4_at_1m_of_minatars_5m_is_labelled_and_judged_by_direction(results
     text = page.read_text()
     assert "| MinAtar/Breakout-v0 | dqn+mse | stage4 | 5 | 1M | fp32 | 12.00 ± 1.58 | 12.00 | 17.15 ± 0.94 (at 5M) | – |" in text
     row = next(line for line in text.splitlines() if line.startswith("| MinAtar/Breakout-v0 | dqn+smse(T=20) − dqn+mse"))
-    assert "| 0.3 [" in row  # 12.3 − 12.0; the interval holds 0 and the paper's 0.38, which is not judged at 1M
-    assert row.endswith("| 12.00 → 12.17 | 0.38 | inconclusive at 5 seeds and 1M of the paper's 5M steps |")
+    assert "| 0.30 [-1.40, 2.10] |" in row  # 12.3 − 12.0, all three at one precision; the interval holds 0 and the paper's 0.38, which is not judged at 1M
+    assert row.endswith("| 12.00 → 12.17 | 0.38 | inconclusive at 5 seeds and 1M of the paper's protocol's 5M steps |")

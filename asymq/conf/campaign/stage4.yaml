@@ -1,6 +1,7 @@
 # @package _global_
 # Results stage 4: MinAtar Breakout, DQN with MSE and with SMSE at Table 4's T = 20, seeds 1-5, 1M
-# steps each: short of the paper's 5M (paper Table 4 at 5M: DQN 17.15 +- 0.94, DQN+SMSE 17.53 +- 2.28).
+# steps each: short of the MinAtar paper's 5M frames, whose hyperparameters the paper used (paper
+# Table 4: DQN 17.15 +- 0.94, DQN+SMSE 17.53 +- 2.28).
 # Run: scripts/campaign.sh stage4
 defaults:
   - _base
