@@ -29,6 +29,7 @@ by ``standing.md``, where its unfinished runs stood when the campaign runner las
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -328,7 +329,7 @@ def campaign_plan(results: Path) -> list[list[str]]:
     for stage, jobs in stage_jobs().items():
         path = CONF / f"{stage}.yaml"
         comment = " ".join(ln.lstrip("# ") for ln in path.read_text().splitlines()[1:] if ln.startswith("#"))
-        what = comment.split(": ", 1)[-1].split(". ")[0].split(" (paper Table 1")[0].split(" (paper Table 4")[0]
+        what = re.split(r" \(paper Table [14]", comment.split(": ", 1)[-1].split(". ")[0])[0]  # its paper cells have a column
         cells = sorted({(j["env"], j["algo"], j["loss"]) for j in jobs})
         done = [p for p in (results / stage).glob("*/summary.json")
                 if (read_summary(p.parent) or {}).get("status") == "finished"]
