@@ -46,13 +46,15 @@ RLIABLE = {"a": (np.array(HOPPER_MSE)[:, None], 300.0, [133.33333333333334, 800.
 
 def write_run(d: Path, *, algo: str, loss: str, env: str, seed: int, final: float, T: float | None = None,
               clip: float | None = 2.0, family: str = "mujoco", env_id: str = "", status: str = "finished",
-              error: str | None = None, bias: tuple[float, float] | None = None) -> Path:
+              error: str | None = None, bias: tuple[float, float] | None = None,
+              eval_epsilon: float | None = None) -> Path:
     """A run directory in the recorder's formats whose evaluations end at ``final`` (the best,
     final + 50, comes one evaluation before; 1 hour of wall-clock per 1000 steps)."""
     (d / ".hydra").mkdir(parents=True)
     loss_cfg = {"name": loss, **({"T": T} if T is not None else {}), **({"clip": clip} if loss != "mse" else {})}
-    cfg = {"seed": seed, "device": "cpu", "total_steps": 3000, "eval_every": 1000, "threads": 1,
-           "algo": {"name": algo, "batch_size": 256}, "loss": loss_cfg,
+    cfg = {"seed": seed, "device": "cpu", "total_steps": 3000, "eval_every": 1000, "eval_episodes": 10, "threads": 1,
+           "algo": {"name": algo, "batch_size": 256, **({"eval_epsilon": eval_epsilon} if eval_epsilon is not None else {})},
+           "loss": loss_cfg,
            "env": {"name": env, "id": env_id or env, "family": family}}
     OmegaConf.save(OmegaConf.create(cfg), d / ".hydra" / "config.yaml")
     returns = [final - 100, final + 50, final]

@@ -54,6 +54,7 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
     assert f"| 1700 [{lo:.0f}, {hi:.0f}] | 1900 → 3600 | 1720 | reproduced |" in text   # paper: 3590 − 1870
     assert "| Hopper-v4 | ddpg+mse | stage1 | 1500 | 1700 | 1900 | 2100 | 2300 |" in text  # every seed's return
     assert "Stage 1 ran on a 2-core VM." in text
+    assert "Final return = the last evaluation (10 episodes, deterministic policy) after" in text  # from the configs
     assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | fp32 | 10 | 10 |" in text
     assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 93 | 463 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
     assert "![curves_Hopper-v4](results/figures/curves_Hopper-v4.png)" in text
@@ -220,10 +221,12 @@ def test_stage4_at_1m_of_minatars_5m_is_labelled_and_judged_by_direction(results
     for seed, (a, b) in enumerate(zip([10.0, 11.0, 12.0, 13.0, 14.0], [10.5, 11.0, 12.5, 13.0, 14.5]), 1):
         for loss, final, T in (("mse", a, None), ("smse", b, 20.0)):
             as_campaign_run(write_run(results / "stage4" / f"{loss}_s{seed}", algo="dqn", loss=loss, T=T, family="minatar",
-                                      env="minatar_breakout", env_id="MinAtar/Breakout-v0", seed=seed, final=final))
+                                      env="minatar_breakout", env_id="MinAtar/Breakout-v0", seed=seed, final=final,
+                                      eval_epsilon=0.05))
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     text = page.read_text()
+    assert "(10 episodes, deterministic policy; DQN ε-greedy with ε = 0.05)" in text  # DQN's evaluation ε, from its configs
     assert "| MinAtar/Breakout-v0 | dqn+mse | stage4 | 5 | 1M | fp32 | 12.00 ± 1.58 | 12.00 | 17.15 ± 0.94 (at 5M) | – |" in text
     row = next(line for line in text.splitlines() if line.startswith("| MinAtar/Breakout-v0 | dqn+smse(T=20) − dqn+mse"))
     assert "| 0.30 [-1.40, 2.10] |" in row  # 12.3 − 12.0, all three at one precision; the interval holds 0 and the paper's 0.38, which is not judged at 1M

@@ -166,6 +166,7 @@ def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any]]:
            "T": float(T) if isinstance(T, (int, float)) else math.nan,
            "clip": _fmt(cfg["loss"]["clip"]) if "clip" in cfg["loss"] else "", "wall_time_s": s.get("wall_time_s"),
            "precision": cfg.get("precision", "fp32"),  # configs older than the precision key trained in fp32
+           "eval_episodes": cfg.get("eval_episodes"), "eval_epsilon": cfg["algo"].get("eval_epsilon"),
            "flops_estimate": flops.get("paper_estimate"), "flops_counted": flops.get("counted_total"),
            "group": json.dumps(flat, sort_keys=True, default=str)}
     return row, flat
