@@ -193,6 +193,15 @@ def test_ddpg_with_an_asymmetric_loss_is_set_against_td3_at_its_precision(result
     assert "ddpg+mse − td3" not in text                                    # only asymmetric DDPG arms
 
 
+def test_a_small_difference_of_large_returns_is_printed_at_the_returns_precision(results, tmp_path):
+    """One TD3 seed in: DDPG+SMSE's mean 3600 − 3558.24 is 41.76, printed "42" as returns are."""
+    as_campaign_run(write_run(results / "stage3" / "td3_s1", algo="td3", loss="mse", env="hopper",
+                              env_id="Hopper-v4", seed=1, final=3558.24))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    assert "| 3558 → 3600 | 42 (1 seed: no interval) | 190 | no verdict: 1 seed |" in page.read_text()  # fp32 TD3: not planned
+
+
 @pytest.mark.parametrize("lo, hi, words", [(50, 400, "above TD3"), (-400, -50, "below TD3"), (-50, 400, "comparable")])
 def test_match_verdicts(lo, hi, words):
     from asymq.report.results import match_verdict

@@ -156,6 +156,7 @@ def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
     diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
     n, due = min(arm.n, base.n), _due(planned, arm, base)
     return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi, "n": n,
+            "scale": max(abs(arm["mean"]), abs(base["mean"])),
             "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else
                        f"no verdict: {_seeds(n)}" if n < MIN_SEEDS_FOR_INTERVAL else judge(diff, lo, hi, n)}
 
@@ -166,10 +167,12 @@ def _seeds(n: int) -> str:
 
 def _interval(c: dict, ref: float | None = None) -> str:
     """A comparison's difference and its bootstrap interval ("d [lo, hi]"); with fewer than
-    MIN_SEEDS_FOR_INTERVAL seeds in an arm, the difference alone."""
+    MIN_SEEDS_FOR_INTERVAL seeds in an arm, the difference alone. All at one precision, set by
+    ``ref`` or else by the largest of the arms' means and the three numbers (a Hopper difference
+    of 42 is printed as returns are, "42", not "41.76")."""
+    r = ref if ref is not None else max(abs(c["diff"]), abs(c["lo"]), abs(c["hi"]), c.get("scale", 0))
     if c["n"] < MIN_SEEDS_FOR_INTERVAL:
-        return f"{num(c['diff'], ref)} ({_seeds(c['n'])}: no interval)"
-    r = max(abs(c["diff"]), abs(c["lo"]), abs(c["hi"])) if ref is None else ref  # one precision for all three
+        return f"{num(c['diff'], r)} ({_seeds(c['n'])}: no interval)"
     return f"{num(c['diff'], r)} [{num(c['lo'], r)}, {num(c['hi'], r)}]"
 
 
