@@ -211,7 +211,8 @@ def standing(stage: str, stage_dir: Path) -> str:
     when the launcher re-splits it, so this is a guide, not a promise)."""
     dirs = run_dirs(stage_dir)
     lines = [f"campaign {stage} at {stage_dir}: " + (f"{sum(finished(d) for d in dirs)}/{len(dirs)} runs finished"
-                                                     if dirs else "no run dirs (not started here)")]
+                                                     if dirs else "no run dirs (not started here)")
+             + f"; the stage plans {len(planned(stage))} runs"]
     for d in dirs:
         status, step, total, ckpt, last = _where(d)
         if status == "running":

@@ -96,7 +96,7 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
     stage = tmp_path / "campaign" / "tiny"
     assert not (tmp_path / "results" / "tiny").exists()
     standing = call(tmp_path, "tiny", "--status")
-    assert standing.returncode == 0 and "0/4 runs finished" in standing.stdout, standing.stderr
+    assert standing.returncode == 0 and "0/4 runs finished; the stage plans 4 runs" in standing.stdout, standing.stderr
     assert ", checkpoint " in standing.stdout  # the step a relaunch resumes from
     collected = call(tmp_path, "tiny", "--collect-only")
     assert collected.returncode == 0 and "copied 0 into" in collected.stdout, collected.stderr
