@@ -206,10 +206,13 @@ def test_every_figure_is_written_and_failed_runs_are_listed(report):
     figs = report / "figures"
     expected = ["curves_Hopper-v4", "curves_Ant-v4", "curves_MinAtar_Breakout-v0", "curves_Pendulum-v1",
                 "ebr_Hopper-v4", "ebr_Pendulum-v1", "smse_star_T_Pendulum-v1", "bias_Hopper-v4",
-                "return_vs_T_Hopper-v4", "return_vs_T_MinAtar_Breakout-v0", "clip_Walker2d-v4_ddpg_smse_T_3"]
+                "return_vs_T_Hopper-v4", "return_vs_T_MinAtar_Breakout-v0", "clip_Walker2d-v4_ddpg_smse_T_3",
+                "curves_Ant-v4_ddpg", "curves_Ant-v4_td3", "curves_MinAtar_Breakout-v0_dqn",
+                "curves_MinAtar_Breakout-v0_double_dqn"]  # a figure per algorithm where an env ran several
     for name in expected:
         assert (figs / f"{name}.png").stat().st_size > 5000, name
     assert (figs / "fig10_update_time.png").stat().st_size > 5000
+    assert not list(figs.glob("curves_Hopper-v4_*.png"))  # Hopper ran DDPG alone: its per-env figure is that
     text = (report / "report.md").read_text()
     assert all(f"figures/{name}.png" in text for name in expected)
     excluded = (report / "runs_not_included.md").read_text()

@@ -31,7 +31,7 @@ def write_tables(runs: Runs, out: Path, reps: int, seed: int) -> tuple[list[tabl
 
 def write_figures(runs: Runs, out: Path, update_time: Path | None) -> tuple[list[Path], list[str]]:
     written, skipped = [], []
-    for fig in (figures.fig_learning_curves, figures.fig_ebr, figures.fig_smse_star_T, figures.fig_bias,
+    for fig in (figures.fig_learning_curves, figures.fig_curves_per_algo, figures.fig_ebr, figures.fig_smse_star_T, figures.fig_bias,
                 figures.fig_return_vs_T, figures.fig_clip):
         w, s = fig(runs, out)
         written += w

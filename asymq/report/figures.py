@@ -84,6 +84,31 @@ def fig_learning_curves(runs: Runs, out: Path) -> Result:
     return sorted(written), []
 
 
+def fig_curves_per_algo(runs: Runs, out: Path) -> Result:
+    """Where an env ran more than one algorithm, a figure per (env, algorithm): its arms' evaluation
+    return, mean ± one sample std over seeds, the seeds per arm in the legend. The per-env figures
+    above draw every arm at once, at the paper's half std."""
+    curves = learning_curves(runs)
+    if curves.empty:
+        return [], []
+    algo = runs.runs.drop_duplicates("group").set_index("group").algo
+    curves = curves.assign(algo=curves.group.map(algo))
+    written = []
+    for env_id, c in curves.groupby("env_id"):
+        if c.algo.nunique() < 2:
+            continue
+        for name, a in c.groupby("algo"):
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for method, m in a.groupby("method"):
+                _band(ax, m.step.to_numpy(), m["mean"].to_numpy(), m["std"].to_numpy(),
+                      f"{method} ({m.n.max()} seed{'' if m.n.max() == 1 else 's'})")
+            ax.set(title=f"{env_id}, {name}: evaluation return (mean ± std over seeds)", xlabel="environment steps",
+                   ylabel="return")
+            ax.legend(fontsize=7)
+            written.append(_save(fig, out / f"curves_{_slug(env_id)}_{_slug(name)}.png"))
+    return written, []
+
+
 def fig_ebr(runs: Runs, out: Path) -> Result:
     """Fig 4c: the effective batch ratio over training, one line per temperature (and per
     asymmetric loss: SMSE*'s stays in its band; MSE's is 1 and left out)."""

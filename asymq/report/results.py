@@ -423,10 +423,16 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                       "The learning-parity rule of the speed work (docs/benchmarks.md#precision): bf16 trains the "
                       "campaign's later stages only if, at 1M steps and every planned seed, the interval of bf16 − fp32 "
                       f"holds 0 and the means are within {PARITY_WITHIN:.0%}; else they stay at fp32.", ""]
-    figures = sorted((report_dir / "figures").glob("*.png")) if (report_dir / "figures").is_dir() else []
+    kinds = ("curves_", "ebr_", "smse_star_T_", "bias_")  # in the order the section's text names them
+    rank = lambda p: next((i for i, k in enumerate(kinds) if p.name.startswith(k)), len(kinds))  # noqa: E731
+    figures = sorted((report_dir / "figures").glob("*.png"), key=lambda p: (rank(p), p.name)) \
+        if (report_dir / "figures").is_dir() else []
     if figures:
-        lines += ["## Curves", "", "Learning curves (mean ± std over seeds), EBR and T over training and, where a "
-                  f"run measured it, the estimation bias of Fig 3; every table of the paper's layout is in [the report]({rel(report_dir / 'report.md')}).", ""]
+        lines += ["## Curves", "", "Learning curves: per env every arm at once, as the paper's Figs 5 and 6 draw them "
+                  "(a band of ±½ std over seeds for MuJoCo, ±1 std for MinAtar), and, where an env ran several "
+                  "algorithms, one figure per algorithm with a band of ±1 std and each arm's seeds in its legend. Then "
+                  "EBR and T over training and, where a run measured it, the estimation bias of Fig 3; every table of "
+                  f"the paper's layout is in [the report]({rel(report_dir / 'report.md')}).", ""]
         lines += [f"![{p.stem}]({rel(p)})" for p in figures] + [""]
     stages = sorted(p for p in results.iterdir() if p.is_dir()) if results.is_dir() else []
     for stage in stages:
