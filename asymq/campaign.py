@@ -212,7 +212,7 @@ def standing(stage: str, stage_dir: Path) -> str:
     dirs = run_dirs(stage_dir)
     lines = [f"campaign {stage} at {stage_dir}: " + (f"{sum(finished(d) for d in dirs)}/{len(dirs)} runs finished"
                                                      if dirs else "no run dirs (not started here)")
-             + f"; the stage plans {len(planned(stage))} runs"]
+             + (f"; the stage plans {len(planned(stage))} runs" if (CONF / f"{stage}.yaml").exists() else "")]
     for d in dirs:
         status, step, total, ckpt, last = _where(d)
         if status == "running":
