@@ -1,0 +1,6 @@
+- env=hopper
+- seed=1
+- precision=bf16
+- algo=td3
+- loss=mse
+- campaign=stage3
