@@ -61,15 +61,19 @@ def _per_env(curves: pd.DataFrame, out: Path, name: str, title: str, ylabel: str
              **axes: str) -> list[Path]:
     """One figure per env of ``curves`` (env_id, method, step, mean, std): a line per method with a
     band of ±``scale`` std, saved as ``<name>_<env>.png``; ``title`` is formatted with the env_id."""
-    written = []
-    for env_id, c in curves.groupby("env_id"):
-        fig, ax = plt.subplots(figsize=(6, 4))
-        for method, m in c.groupby("method"):
-            _band(ax, m.step.to_numpy(), m["mean"].to_numpy(), scale * m["std"].to_numpy(), method)
-        ax.set(title=title.format(env_id), xlabel="environment steps", ylabel=ylabel, **axes)
-        ax.legend(fontsize=7)
-        written.append(_save(fig, out / f"{name}_{_slug(env_id)}.png"))
-    return written
+    return [_lines(c, out / f"{name}_{_slug(env_id)}.png", title.format(env_id), ylabel, scale, **axes)
+            for env_id, c in curves.groupby("env_id")]
+
+
+def _lines(curves: pd.DataFrame, path: Path, title: str, ylabel: str, scale: float = 1.0, **axes: str) -> Path:
+    """One figure of ``curves`` (method, step, mean, std): a line per method with a band of
+    ±``scale`` std, saved at ``path``."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method, m in curves.groupby("method"):
+        _band(ax, m.step.to_numpy(), m["mean"].to_numpy(), scale * m["std"].to_numpy(), method)
+    ax.set(title=title, xlabel="environment steps", ylabel=ylabel, **axes)
+    ax.legend(fontsize=7)
+    return _save(fig, path)
 
 
 def fig_learning_curves(runs: Runs, out: Path) -> Result:
@@ -89,23 +93,15 @@ def fig_curves_per_algo(runs: Runs, out: Path) -> Result:
     return, mean ± one sample std over seeds, the seeds per arm in the legend. The per-env figures
     above draw every arm at once, at the paper's half std."""
     curves = learning_curves(runs)
-    if curves.empty:
-        return [], []
-    algo = runs.runs.drop_duplicates("group").set_index("group").algo
-    curves = curves.assign(algo=curves.group.map(algo))
     written = []
     for env_id, c in curves.groupby("env_id"):
         if c.algo.nunique() < 2:
             continue
-        for name, a in c.groupby("algo"):
-            fig, ax = plt.subplots(figsize=(6, 4))
-            for method, m in a.groupby("method"):
-                _band(ax, m.step.to_numpy(), m["mean"].to_numpy(), m["std"].to_numpy(),
-                      f"{method} ({m.n.max()} seed{'' if m.n.max() == 1 else 's'})")
-            ax.set(title=f"{env_id}, {name}: evaluation return (mean ± std over seeds)", xlabel="environment steps",
-                   ylabel="return")
-            ax.legend(fontsize=7)
-            written.append(_save(fig, out / f"curves_{_slug(env_id)}_{_slug(name)}.png"))
+        seeds = c.groupby("method").n.transform("max")
+        c = c.assign(method=c.method + " (" + seeds.astype(str) + np.where(seeds == 1, " seed)", " seeds)"))
+        written += [_lines(a, out / f"curves_{_slug(env_id)}_{_slug(algo)}.png",
+                           f"{env_id}, {algo}: evaluation return (mean ± std over seeds)", "return")
+                    for algo, a in c.groupby("algo")]
     return written, []
 
 

@@ -349,7 +349,7 @@ def evaluation_protocol(runs) -> str:
         return "no run yet"
     df = runs.runs
     episodes = "/".join(str(int(n)) for n in sorted(df.eval_episodes.dropna().unique())) or "?"
-    greedy = df[df.eval_epsilon.notna()] if "eval_epsilon" in df else df.iloc[:0]
+    greedy = df[df.eval_epsilon.notna()]
     text = f"{episodes} episodes, deterministic policy"
     for algo, eps in sorted({(a, float(e)) for a, e in zip(greedy.algo, greedy.eval_epsilon)}):
         text += f"; {algo.upper()} ε-greedy with ε = {eps:g}"

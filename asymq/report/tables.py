@@ -144,8 +144,8 @@ def learning_curves(runs: Runs) -> pd.DataFrame:
     """Mean, sample std and count of the evaluation return over seeds at each step, per (env, group)."""
     ev = with_labels(runs.evals, runs.runs)
     if ev.empty:
-        return pd.DataFrame(columns=["env", "group", "step", "mean", "std", "n", "time"])
-    return ev.groupby(["env", "env_id", "group", "method", "discrete", "step"], as_index=False).agg(
+        return pd.DataFrame(columns=["env", "env_id", "group", "method", "algo", "discrete", "step", "mean", "std", "n", "time"])
+    return ev.groupby(["env", "env_id", "group", "method", "algo", "discrete", "step"], as_index=False).agg(
         mean=("return_mean", "mean"), std=("return_mean", lambda x: x.std(ddof=1)), n=("return_mean", "size"),
         time=("time", "mean"))
 
