@@ -34,7 +34,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from asymq import checkpoint
-from asymq.recorder import EMULATED_BF16, cpu_name, native_bf16, read_summary
+from asymq.recorder import read_summary
 
 CONF = Path(__file__).parent / "conf" / "campaign"
 STANDING = "standing.md"  # results/<stage>/standing.md: where the unfinished runs stood at the last stop
@@ -261,16 +261,6 @@ def given(overrides: list[str], key: str) -> str | None:
     return values[-1] if values else None
 
 
-def slow_bf16(names: list[str], overrides: list[str]) -> list[str]:
-    """The stages that would train bf16 on a CPU that emulates it (none on CUDA, or where the CPU's
-    flags can't be read)."""
-    if (given(overrides, "device") or "cpu") == "cuda" or native_bf16() is not False:
-        return []
-    forced = given(overrides, "precision")  # the command line's precision wins over the stage's
-    return [stage for stage, jobs in stage_jobs(names).items()
-            if "bf16" in ({forced} if forced else {j["precision"] for j in jobs})]
-
-
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR2)  # trainer.StopSignals' (not imported: it loads the envs)
 
 
@@ -300,8 +290,6 @@ def main(argv: list[str] | None = None) -> int:
                         help="where finished runs' small files go (default: ./results)")
     parser.add_argument("--collect-only", action="store_true", help="copy finished runs into --results, train nothing")
     parser.add_argument("--status", action="store_true", help="say where each run stands, train nothing")
-    parser.add_argument("--allow-slow-bf16", action="store_true",
-                        help="train a bf16 stage even on a CPU without bf16 instructions (several times slower)")
     ns = parser.parse_args(argv)
     names = [a for a in ns.args if "=" not in a]
     overrides = [a for a in ns.args if "=" in a]
@@ -320,13 +308,6 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
-    slow = [] if ns.collect_only or ns.allow_slow_bf16 else slow_bf16(names, overrides)
-    if slow:
-        one = len(slow) == 1
-        print(f"error: campaign {', '.join(slow)} {'trains' if one else 'train'} at precision=bf16, and "
-              f"{EMULATED_BF16.format(cpu=cpu_name())}; run {'it' if one else 'them'} on a CPU with AMX-BF16 or "
-              "AVX512-BF16, or pass --allow-slow-bf16 to train here anyway.", file=sys.stderr)
-        return 2
     env = {**os.environ, "ASYMQ_CAMPAIGN_DIR": str(campaign_dir())}
     status = 0
     for stage in names:

@@ -13,11 +13,39 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from asymq.recorder import native_bf16
+
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # CleanRL's SAC
+
+# On a CPU without bf16 instructions (an AVX2-only x86), torch's bf16 matmul and convolution are
+# scalar loops, some 60x an fp32 product (docs/benchmarks.md#bf16-without-bf16-instructions). There a
+# bf16 layer multiplies its bf16 operands as fp32 tensors and rounds the result to bf16. That is the
+# arithmetic of a bf16 kernel: a product of two bf16 numbers is exact in fp32, the sums run in fp32
+# and the result is rounded once, so only the order of the fp32 sums differs, as it does between
+# any two kernels. Backward rounds at the same points too (a cast's gradient is cast back).
+BF16_AS_FP32 = native_bf16() is False
 
 
 def _cast(dtype: torch.dtype, *tensors: Tensor) -> tuple[Tensor, ...]:
     return tuple(t.to(dtype) for t in tensors)
+
+
+def _in_precision(dtype: torch.dtype, op, *tensors: Tensor) -> Tensor:
+    """``op(*tensors)`` at a layer's precision: its operands cast to ``dtype``, its result in ``dtype``."""
+    tensors = _cast(dtype, *tensors)
+    if dtype is torch.bfloat16 and BF16_AS_FP32 and tensors[0].device.type == "cpu":
+        return op(*_cast(torch.float32, *tensors)).to(dtype)
+    return op(*tensors)
+
+
+def _affine(bias: Tensor, x: Tensor, weight: Tensor) -> Tensor:
+    """bias + x weight over a batch of matrices: [N, 1, n_out], [N, B, n_in], [N, n_in, n_out]."""
+    if weight.shape[-1] == 1:
+        # An fp32 matrix-vector product over a batch of one matrix takes another kernel, which
+        # sums in another order than batches of two or more; a zero second column makes it a
+        # matrix product, which sums alike for any batch, so members stay independent.
+        return torch.baddbmm(F.pad(bias, (0, 1)), x, F.pad(weight, (0, 1)))[..., :1]
+    return torch.baddbmm(bias, x, weight)
 
 
 class EnsembleLinear(nn.Module):
@@ -47,19 +75,12 @@ class EnsembleLinear(nn.Module):
         if subset is not None:
             members = torch.arange(len(subset), device=subset.device)[:, None]
             weight, bias = weight[members, subset], bias[members, subset]
-        if self.compute_dtype is not None:
-            x, weight, bias = _cast(self.compute_dtype, x, weight, bias)
-        else:
-            x = x.to(weight.dtype)  # a head after low-precision layers
         E, K, n_in, n_out = weight.shape
         B = x.shape[-2]
-        x, weight, bias = x.reshape(E * K, B, n_in), weight.reshape(E * K, n_in, n_out), bias.reshape(E * K, 1, n_out)
-        if n_out == 1:
-            # An fp32 matrix-vector product over a batch of one matrix takes another kernel, which
-            # sums in another order than batches of two or more; a zero second column makes it a
-            # matrix product, which sums alike for any batch, so members stay independent.
-            return torch.baddbmm(F.pad(bias, (0, 1)), x, F.pad(weight, (0, 1)))[..., :1].reshape(E, K, B, 1)
-        return torch.baddbmm(bias, x, weight).view(E, K, B, n_out)
+        y = _in_precision(self.compute_dtype or weight.dtype,  # a head after low-precision layers: fp32
+                          _affine, bias.reshape(E * K, 1, n_out), x.reshape(E * K, B, n_in),
+                          weight.reshape(E * K, n_in, n_out))
+        return y.reshape(E, K, B, n_out)
 
 
 PRECISIONS = {"fp32": None, "bf16": torch.bfloat16}
@@ -182,9 +203,9 @@ class EnsembleConv2d(nn.Module):
 
     def forward(self, x: Tensor, member: int) -> Tensor:
         """Member ``member``'s convolution of its own input: [B, C, H, W] → [B, C', H', W']."""
-        weight, bias = self.weight[member], self.bias[member]
-        if self.compute_dtype is not None:
-            x, weight, bias = _cast(self.compute_dtype, x, weight, bias)
+        return _in_precision(self.compute_dtype or self.weight.dtype, self._conv, x, self.weight[member], self.bias[member])
+
+    def _conv(self, x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
         return F.conv2d(x, weight, bias, self.stride)
 
 

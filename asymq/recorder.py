@@ -92,17 +92,16 @@ BF16_FLAGS = ("amx_bf16", "avx512_bf16", "bf16")  # x86 AMX and AVX-512 (cpuinfo
 
 def native_bf16(text: str | None = None) -> bool | None:
     """Whether this CPU has bf16 matrix instructions (x86: AMX-BF16 or AVX512-BF16; Arm: BF16), by
-    /proc/cpuinfo's flags (or ``text``'s); None where they can't be read. Without them oneDNN emulates
-    bf16, and ``precision=bf16`` trains several times slower than fp32
-    (docs/benchmarks.md#bf16-without-bf16-instructions)."""
+    /proc/cpuinfo's flags (or ``text``'s); None where they can't be read. Without them torch's bf16
+    kernels are scalar loops, and asymq's bf16 layers multiply as fp32 instead (nets.BF16_AS_FP32)."""
     info = cpuinfo(text)
     flags = info.get("flags", info.get("Features"))
     return None if flags is None else any(f in flags.split() for f in BF16_FLAGS)
 
 
 EMULATED_BF16 = ("this CPU ({cpu}) has neither AMX-BF16 nor AVX512-BF16 (no amx_bf16 or avx512_bf16 among "
-                 "lscpu's flags), so bf16 matmuls run emulated: DDPG on Hopper trains about 6x slower at bf16 "
-                 "than at fp32 on such a CPU (docs/benchmarks.md#bf16-without-bf16-instructions)")
+                 "lscpu's flags), so bf16 layers multiply their bf16 operands as fp32 tensors, with bf16's "
+                 "rounding and a little under fp32's speed (docs/benchmarks.md#bf16-without-bf16-instructions)")
 
 
 def machine() -> dict[str, Any]:

@@ -333,13 +333,13 @@ def make_agent(cfg: DictConfig, spec: envs.EnvSpec, loss: CriticLoss, seeds: lis
 def set_numerics(cfg: DictConfig, device: torch.device) -> None:
     """Process-wide settings of the run (config.yaml's ``precision`` and ``threads``): intra-op
     threads; on CPU, denormals flushed to zero (Adam's second moments of dead units decay into
-    denormals, which x86 handles slowly), and a warning where bf16 is asked of a CPU that emulates
-    it; on CUDA, TF32 for fp32 matmuls."""
+    denormals, which x86 handles slowly), and a warning where bf16 is asked of a CPU without bf16
+    instructions; on CUDA, TF32 for fp32 matmuls."""
     torch.set_num_threads(int(cfg.threads))
     if device.type == "cpu":
         torch.set_flush_denormal(True)
         if cfg.precision == "bf16" and native_bf16() is False:
-            log.warning("precision=bf16 is slow here: %s. precision=fp32 trains faster on this machine.",
+            log.warning("precision=bf16 gains no speed here: %s. precision=fp32 trains faster on this machine.",
                         EMULATED_BF16.format(cpu=cpu_name()))
     else:
         torch.set_float32_matmul_precision("high")

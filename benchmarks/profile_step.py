@@ -34,6 +34,8 @@ from pathlib import Path
 
 import torch
 
+from asymq.recorder import native_bf16
+
 
 class PhaseTimer:
     """Exclusive wall time per phase label (nested phases subtract from their parent)."""
@@ -174,7 +176,8 @@ def update_profile(trainer, iters: int) -> dict[str, float]:
 
 def floors(members: int) -> None:
     """Part 3: what the big pieces cost alone at these sizes (E members, batch 256, 256 units): the
-    256×256 by 256×256 products of the hidden layers in fp32 and bf16, and one elementwise pass
+    256×256 by 256×256 products of the hidden layers in fp32 and bf16 (torch's bf16 kernel, and
+    nets.BF16_AS_FP32's fp32 product of bf16 operands), and one elementwise pass
     (ReLU, a dtype cast) over an [E, 256, 256] activation."""
     def us(fn, n: int = 200) -> float:
         for _ in range(20):
@@ -188,7 +191,9 @@ def floors(members: int) -> None:
     xb, wb = x.bfloat16(), w.bfloat16()
     print(f"Floors at E={members} (µs per call, one thread):")
     print(f"  hidden-layer product [E,256,256] @ [E,256,256]: fp32 {us(lambda: torch.bmm(x, w)):.0f}, "
-          f"bf16 {us(lambda: torch.bmm(xb, wb)):.0f}")
+          f"bf16 {us(lambda: torch.bmm(xb, wb), n=200 if native_bf16() is not False else 5):.0f}, "
+          f"bf16 operands as fp32 with the result rounded to bf16 (what a bf16 layer does on a CPU without "
+          f"bf16 instructions) {us(lambda: torch.bmm(xb.float(), wb.float()).bfloat16()):.0f}")
     print(f"  one pass over an [E,256,256] activation: ReLU fp32 {us(lambda: torch.relu(x)):.0f}, "
           f"ReLU bf16 {us(lambda: torch.relu(xb)):.0f}, cast fp32→bf16 {us(lambda: x.bfloat16()):.0f}, "
           f"bf16→fp32 {us(lambda: xb.float()):.0f}")

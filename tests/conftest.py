@@ -16,7 +16,7 @@ os.environ.setdefault("WANDB_MODE", "disabled")
 SHORT = ["debug=tiny"]  # conf/debug/tiny.yaml: Pendulum, 500 steps, evaluations at 250 and 500
 # The tests' continuous-control networks: 64-64, not the paper's 256-256. What the tests check (the
 # equations, the files, resume, member independence) does not depend on the width, and a 64-wide
-# update costs a fraction of a 256-wide one, most of all where bf16 is emulated. Golden runs and
+# update costs a fraction of a 256-wide one. Golden runs and
 # the benchmarks keep the paper's networks.
 SMALL_NETS = "algo.hidden=[64,64]"
 

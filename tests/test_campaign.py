@@ -183,23 +183,6 @@ def test_status_gives_an_unfinished_runs_recent_speed_and_the_hours_left_at_it(t
     assert "steps/s" not in campaign.standing("stage", tmp_path / "stage")
 
 
-def test_a_bf16_stage_on_a_cpu_that_emulates_bf16_is_refused_before_anything_starts(tmp_path, monkeypatch, capsys):
-    """Stages 2 and 3 train at bf16, which a CPU without AMX-BF16 or AVX512-BF16 runs several times
-    slower than fp32: the runner says so and starts nothing, unless told to go on."""
-    monkeypatch.setenv("ASYMQ_CAMPAIGN_DIR", str(tmp_path / "campaign"))
-    monkeypatch.setattr(campaign, "native_bf16", lambda: False)
-    assert campaign.main(["stage1", "stage2", "--results", str(tmp_path / "results")]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("error: campaign stage2 trains at precision=bf16") and "--allow-slow-bf16" in err
-    assert not (tmp_path / "campaign").exists() and not (tmp_path / "results").exists()
-    assert campaign.slow_bf16(["stage1", "stage2", "stage3"], []) == ["stage2", "stage3"]
-    assert campaign.slow_bf16(["stage2"], ["precision=fp32"]) == []  # the user's precision wins
-    assert campaign.slow_bf16(["stage1"], ["precision=bf16"]) == ["stage1"]
-    assert campaign.slow_bf16(["stage2"], ["device=cuda"]) == []
-    monkeypatch.setattr(campaign, "native_bf16", lambda: True)
-    assert campaign.slow_bf16(["stage2", "stage3"], []) == []
-
-
 def test_the_command_line_selects_planned_runs_and_never_makes_new_ones():
     """A value of a stage's own key picks runs from its plan. As a plain Hydra override, stage 3's
     ``algo=td3`` would also turn SAC-S's grid (T = 5) into a TD3+SMSE run at T = 5, and stage 1's

@@ -2,6 +2,7 @@
 and member independence at bf16."""
 from __future__ import annotations
 
+import copy
 import math
 
 import pandas as pd
@@ -107,6 +108,48 @@ def test_bf16_and_fp32_runs_differ_but_stay_close(tmp_path):
     assert ((0.5 < ratio) & (ratio < 2)).all()
 
 
+def to_bf16_grid(t: torch.Tensor) -> torch.Tensor:
+    """``t`` rounded to the nearest bf16 numbers, in its own dtype."""
+    return t.to(torch.bfloat16).to(t.dtype)
+
+
+def layer_pass(layer, x: torch.Tensor, grad: torch.Tensor) -> list[torch.Tensor]:
+    """A layer's output, and its input's and parameters' gradients under the upstream gradient ``grad``."""
+    layer.zero_grad()
+    x = x.clone().requires_grad_()
+    y = layer(x, 0) if isinstance(layer, EnsembleConv2d) else layer(x)
+    (y.to(grad.dtype) * grad).sum().backward()
+    return [y, x.grad, layer.weight.grad, layer.bias.grad]
+
+
+@pytest.mark.parametrize("kind", ["linear", "conv"])
+def test_bf16_as_fp32_products_round_once_like_a_bf16_kernel(kind, monkeypatch):
+    """Where the CPU has no bf16 instructions, a bf16 layer multiplies its bf16 operands as fp32
+    tensors (nets.BF16_AS_FP32). That must be a bf16 kernel's arithmetic, forward and backward: every
+    result is the exact value for the bf16-rounded operands, rounded once to bf16; only the order of
+    the fp32 sums may move a rare element by one rounding step. The exact values come from the same
+    layer in float64. (torch's own bf16 convolution on such a CPU fails this: its input gradient
+    rounds partial sums to bf16, and half its elements differ.)"""
+    monkeypatch.setattr("asymq.nets.BF16_AS_FP32", True)
+    g = [torch.Generator().manual_seed(0)]
+    if kind == "linear":
+        layer, x = EnsembleLinear(1, 2, 48, 64, g), torch.randn(1, 2, 96, 48, generator=g[0])
+    else:
+        layer, x = EnsembleConv2d(1, 4, 16, 3, 1, g), torch.randn(32, 4, 10, 10, generator=g[0])
+    with torch.no_grad():
+        for param in layer.parameters():
+            param.copy_(to_bf16_grid(param))
+    exact = copy.deepcopy(layer).double()
+    layer.compute_dtype, exact.compute_dtype = torch.bfloat16, torch.float64
+    x = to_bf16_grid(x)
+    grad = to_bf16_grid(torch.randn(layer_pass(exact, x.double(), torch.zeros(()).double())[0].shape, generator=g[0]))
+    for name, got, want in zip(["output", "input grad", "weight grad", "bias grad"],
+                               layer_pass(layer, x, grad), layer_pass(exact, x.double(), grad.double())):
+        assert got.dtype == (torch.bfloat16 if name == "output" else torch.float32), name
+        unequal = (got.double() != to_bf16_grid(want.float()).double()).float().mean().item()
+        assert unequal < 2e-3, f"{name}: {unequal:.2%} of the elements are not the exact value rounded once"
+
+
 @pytest.mark.parametrize("bad", ["fp16", "bogus"])
 def test_unknown_precision_is_one_sentence_naming_the_choices(bad):
     with pytest.raises(ConfigError, match=r"precision must be fp32 or bf16 \(got " + bad):
@@ -129,10 +172,10 @@ def test_native_bf16_reads_the_cpus_own_flags():
 
 @pytest.mark.parametrize("precision,native,warned", [("bf16", False, True), ("bf16", True, False),
                                                      ("bf16", None, False), ("fp32", False, False)])
-def test_bf16_on_a_cpu_that_emulates_it_warns_with_the_fix(precision, native, warned, monkeypatch, caplog):
+def test_bf16_on_a_cpu_without_bf16_instructions_warns_with_the_fix(precision, native, warned, monkeypatch, caplog):
     monkeypatch.setattr("asymq.train.native_bf16", lambda: native)
     set_numerics(compose(["env=pendulum", f"precision={precision}"]), torch.device("cpu"))
-    slow = [r.getMessage() for r in caplog.records if "precision=bf16 is slow here" in r.getMessage()]
+    slow = [r.getMessage() for r in caplog.records if "precision=bf16 gains no speed here" in r.getMessage()]
     assert bool(slow) == warned
     if warned:
         assert "neither AMX-BF16 nor AVX512-BF16" in slow[0] and slow[0].endswith("precision=fp32 trains faster on this machine.")
