@@ -105,10 +105,12 @@ EMULATED_BF16 = ("this CPU ({cpu}) has neither AMX-BF16 nor AVX512-BF16 (no amx_
 
 
 def machine() -> dict[str, Any]:
-    """Where a segment of a run trained: host, CPU model (and x86 family/model), usable cores."""
+    """Where a segment of a run trained: host, CPU model (and x86 family/model), usable cores, and
+    whether the CPU has bf16 instructions (without them a bf16 layer multiplies as fp32: nets.py)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    ident = cpu_id()
-    return {"host": platform.node(), "cpu": cpu_name(), **({"cpu_id": ident} if ident else {}), "cores": cores}
+    ident, bf16 = cpu_id(), native_bf16()
+    return {"host": platform.node(), "cpu": cpu_name(), **({"cpu_id": ident} if ident else {}), "cores": cores,
+            **({"bf16_instructions": bf16} if bf16 is not None else {})}
 
 
 def wandb_run_id(run_dir: Path) -> str:

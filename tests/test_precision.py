@@ -12,7 +12,7 @@ import torch
 from asymq.buffer import Batch
 from asymq.config import compose
 from asymq.nets import EnsembleConv2d, EnsembleLinear
-from asymq.recorder import cpu_id, native_bf16
+from asymq.recorder import cpu_id, machine, native_bf16
 from asymq.train import ConfigError, build_loss, make_agent, set_numerics, train, validate
 from asymq import envs
 
@@ -179,6 +179,14 @@ def test_bf16_on_a_cpu_without_bf16_instructions_warns_with_the_fix(precision, n
     assert bool(slow) == warned
     if warned:
         assert "neither AMX-BF16 nor AVX512-BF16" in slow[0] and slow[0].endswith("precision=fp32 trains faster on this machine.")
+
+
+@pytest.mark.parametrize("native", [True, False, None])
+def test_a_segments_machine_records_whether_its_cpu_has_bf16_instructions(native, monkeypatch):
+    """The run table marks bf16 runs trained as fp32 products by this field; unreadable flags claim nothing."""
+    monkeypatch.setattr("asymq.recorder.native_bf16", lambda: native)
+    m = machine()
+    assert m.get("bf16_instructions", "absent") == ("absent" if native is None else native)
 
 
 def test_cpu_id_is_the_x86_family_and_model_of_the_first_processor():

@@ -111,6 +111,28 @@ def test_a_run_resumed_on_another_cpu_generation_names_both(results, tmp_path):
     assert "| AMD EPYC (family/model 25/17), 2 cores; Xeon, 2 cores |" in row
 
 
+@pytest.mark.parametrize("lacking, label", [((False,), "bf16 (as fp32 products)"), ((True, False), "bf16 (as fp32 products in part)"),
+                                            ((True,), "bf16"), ((None,), "bf16")])
+def test_a_bf16_run_on_a_cpu_without_bf16_instructions_says_so(results, tmp_path, lacking, label):
+    """Where the CPU has no bf16 instructions a bf16 layer multiplies as fp32 (same rounding, another
+    kernel): the run table marks a bf16 run with a segment trained so, and the legend says what it
+    means. A segment recorded before machines noted it (None) claims nothing."""
+    run = results / "stage1" / "mse_s1"
+    s = json.loads((run / "summary.json").read_text())
+    s["precision"] = "bf16"
+    s["segments"] = [{**s["segments"][0], "from_step": i * s["step"] // len(lacking),
+                      "machine": {"host": "vm", "cpu": "AMD EPYC", "cores": 2,
+                                  **({} if flag is None else {"bf16_instructions": flag})}}
+                     for i, flag in enumerate(lacking)]
+    (run / "summary.json").write_text(json.dumps(s))
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    row = next(line for line in page.read_text().splitlines() if line.startswith("| stage1/mse_s1 |"))
+    assert f"| {label} | AMD EPYC, 2 cores |" in row
+    assert ("bf16 (as fp32 products): the run trained on a CPU without bf16 instructions" in page.read_text()) \
+        == ("products" in label)
+
+
 @pytest.mark.parametrize("seeds, words, iqm", [(1, "1 seed", "1500 → 3300"), (2, "2 seeds", "1600 → 3400")])
 def test_fewer_than_three_seeds_per_arm_give_the_difference_without_an_interval(results, tmp_path, seeds, words, iqm):
     """A bootstrap over one seed redraws that seed every time, and over two it has only three

@@ -280,6 +280,18 @@ def machine_label(m: dict) -> str:
     return f"{m.get('cpu', '?')}{ident}, {m.get('cores', '?')} cores"
 
 
+AS_FP32 = "as fp32 products"  # a bf16 run's segments on a CPU without bf16 instructions (nets.BF16_AS_FP32)
+
+
+def precision_label(precision: str, segments: list[dict]) -> str:
+    """A run's precision as the run table shows it: a bf16 run that trained, wholly or in part, on a CPU
+    without bf16 instructions says so (its bf16 layers multiplied their bf16 operands in fp32)."""
+    lacking = [g.get("machine", {}).get("bf16_instructions") is False for g in segments]
+    if precision != "bf16" or not any(lacking):
+        return precision
+    return f"bf16 ({AS_FP32}{'' if all(lacking) else ' in part'})"
+
+
 def run_rows(runs) -> list[list[str]]:
     """Per finished run: where, how long, how fast, at what precision, on which machine and commit."""
     rows = []
@@ -303,7 +315,7 @@ def run_rows(runs) -> list[list[str]]:
         rows.append([f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}", str(int(r.seed)), num(r.final_return),
                      f"{wall / 3600:.1f}", f"{int(r.step) / wall:.0f}" if wall > 0 else "–",
                      f"{member_steps / wall:.0f}" if wall > 0 and member_steps == member_steps else "–", pack,
-                     str(s.get("precision", "?")), "; ".join(machines), ", ".join(commits)])
+                     precision_label(str(s.get("precision", "?")), segments), "; ".join(machines), ", ".join(commits)])
     return rows
 
 
@@ -447,7 +459,12 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                   "time, so it is lower than the median `sps` of train.csv that the notes quote. "
                   "Member-steps/s counts the steps of every run in the run's pack, weighted by segment; pack "
                   "size lists the pack's size per segment where a relaunch re-split it.")
-        lines += ["## Every run", "", legend, "", table_md(header, run_rows(runs))]
+        rows = run_rows(runs)
+        if any(AS_FP32 in r[header.index("precision")] for r in rows):
+            legend += (f" bf16 ({AS_FP32}): the run trained on a CPU without bf16 instructions, where a bf16 "
+                       "layer multiplies its bf16 operands in fp32 and rounds the result once, a bf16 kernel's "
+                       "arithmetic up to the order of its sums ([benchmarks](benchmarks.md#bf16-layers-as-fp32-products)).")
+        lines += ["## Every run", "", legend, "", table_md(header, rows)]
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text("\n".join(lines))
     return page
