@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import shlex
 import shutil
 import signal
 import statistics
@@ -261,6 +262,18 @@ def given(overrides: list[str], key: str) -> str | None:
     return values[-1] if values else None
 
 
+RESUME_ENV = "ASYMQ_RESUME_COMMAND"  # read by train.resume_command: what a stopped run says resumes it
+
+
+def resume_line(args: list[str], results: Path) -> str:
+    """The command that resumes this campaign, runnable from any directory: the runner's own (a
+    sweep's own resume command would train without copying finished runs into results/), from the
+    directory it ran in and with its PYTHONPATH, so that it trains the same checkout."""
+    path = os.environ.get("PYTHONPATH")
+    return (f"cd {shlex.quote(os.getcwd())} && " + (f"PYTHONPATH={shlex.quote(path)} " if path else "")
+            + shlex.join(["python", "-m", "asymq.campaign", *args, "--results", str(results.resolve())]))
+
+
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR2)  # trainer.StopSignals' (not imported: it loads the envs)
 
 
@@ -308,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
-    env = {**os.environ, "ASYMQ_CAMPAIGN_DIR": str(campaign_dir())}
+    env = {**os.environ, "ASYMQ_CAMPAIGN_DIR": str(campaign_dir()), RESUME_ENV: resume_line(ns.args, ns.results)}
     status = 0
     for stage in names:
         stage_dir, results = campaign_dir() / stage, ns.results / stage

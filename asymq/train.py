@@ -385,7 +385,11 @@ def save_hydra_files(cfg: DictConfig, run_dir: Path, overrides: list[str] | None
 def resume_command(run_dirs: list[Path], overrides: list[list[str]] | None, hydra_cfg: DictConfig | None) -> str:
     """The exact command that resumes ``run_dirs``: the command line that started them (or, from
     Python, their overrides), pinned to their directory — ``hydra.run.dir`` for a lone run,
-    ``hydra.sweep.dir`` for a sweep's jobs (relaunching the sweep resumes the unfinished ones)."""
+    ``hydra.sweep.dir`` for a sweep's jobs (relaunching the sweep resumes the unfinished ones). A
+    campaign's runs name the campaign runner's command instead ($ASYMQ_RESUME_COMMAND, set by
+    asymq.campaign)."""
+    if os.environ.get("ASYMQ_RESUME_COMMAND"):
+        return os.environ["ASYMQ_RESUME_COMMAND"]
     sweep = hydra_cfg is not None and str(OmegaConf.select(hydra_cfg, "mode")) in ("MULTIRUN", "RunMode.MULTIRUN")
     from_cli = Path(sys.argv[0]).parts[-2:] == ("asymq", "__main__.py")
     args = sys.argv[1:] if from_cli else (["--multirun"] if sweep else []) + list((overrides or [[]])[0])

@@ -146,6 +146,11 @@ def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_s
     finally:
         kill_group(proc)
     assert proc.returncode != 0 and "(sweep exit status" in out, out[-3000:]
+    # each stopped pack names the runner's command, which also collects, not its own sweep's
+    lines = [line for line in out.splitlines() if "resume with: " in line]
+    assert lines and all(line.split("resume with: ")[1].startswith(f"cd {tmp_path} && ") and
+                         line.endswith(f"python -m asymq.campaign tiny --results {tmp_path / 'results'}")
+                         for line in lines), out[-3000:]
     written = (tmp_path / "results" / "tiny" / "standing.md").read_text()
     rows = [line for line in written.splitlines() if line.startswith("| algo=")]
     assert rows and len(rows) == len(list(stage.glob("*/.hydra")))  # one per run dir
