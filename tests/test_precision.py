@@ -128,7 +128,7 @@ def test_bf16_as_fp32_products_round_once_like_a_bf16_kernel(kind, monkeypatch):
     tensors (nets.BF16_AS_FP32). That must be a bf16 kernel's arithmetic, forward and backward: every
     result is the exact value for the bf16-rounded operands, rounded once to bf16; only the order of
     the fp32 sums may move a rare element by one rounding step. The exact values come from the same
-    layer in float64. (torch's own bf16 convolution on such a CPU fails this: its input gradient
+    layer in float64. (torch's own bf16 convolution on an AVX2 Zen 3 fails this: its input gradient
     rounds partial sums to bf16, and half its elements differ.)"""
     monkeypatch.setattr("asymq.nets.BF16_AS_FP32", True)
     g = [torch.Generator().manual_seed(0)]
