@@ -112,11 +112,11 @@ def test_a_run_resumed_on_another_cpu_generation_names_both(results, tmp_path):
 
 
 @pytest.mark.parametrize("lacking, label", [((False,), "bf16 (as fp32 products)"), ((True, False), "bf16 (as fp32 products in part)"),
-                                            ((True,), "bf16"), ((None,), "bf16")])
+                                            ((None, False), "bf16 (as fp32 products)"), ((True,), "bf16"), ((None,), "bf16")])
 def test_a_bf16_run_on_a_cpu_without_bf16_instructions_says_so(results, tmp_path, lacking, label):
     """Where the CPU has no bf16 instructions a bf16 layer multiplies as fp32 (same rounding, another
     kernel): the run table marks a bf16 run with a segment trained so, and the legend says what it
-    means. A segment recorded before machines noted it (None) claims nothing."""
+    means. A segment recorded before machines noted it (None) claims nothing either way."""
     run = results / "stage1" / "mse_s1"
     s = json.loads((run / "summary.json").read_text())
     s["precision"] = "bf16"

@@ -284,12 +284,13 @@ AS_FP32 = "as fp32 products"  # a bf16 run's segments on a CPU without bf16 inst
 
 
 def precision_label(precision: str, segments: list[dict]) -> str:
-    """A run's precision as the run table shows it: a bf16 run that trained, wholly or in part, on a CPU
-    without bf16 instructions says so (its bf16 layers multiplied their bf16 operands in fp32)."""
-    lacking = [g.get("machine", {}).get("bf16_instructions") is False for g in segments]
-    if precision != "bf16" or not any(lacking):
+    """A run's precision as the run table shows it: a bf16 run that trained on a CPU without bf16
+    instructions says so (its bf16 layers multiplied their bf16 operands in fp32), "in part" where
+    another segment recorded a CPU with them. A segment from before machines recorded it claims nothing."""
+    flags = {g.get("machine", {}).get("bf16_instructions") for g in segments}
+    if precision != "bf16" or False not in flags:
         return precision
-    return f"bf16 ({AS_FP32}{'' if all(lacking) else ' in part'})"
+    return f"bf16 ({AS_FP32}{' in part' if True in flags else ''})"
 
 
 def run_rows(runs) -> list[list[str]]:
