@@ -388,8 +388,9 @@ def resume_command(run_dirs: list[Path], overrides: list[list[str]] | None, hydr
     ``hydra.sweep.dir`` for a sweep's jobs (relaunching the sweep resumes the unfinished ones). A
     campaign's runs name the campaign runner's command instead ($ASYMQ_RESUME_COMMAND, set by
     asymq.campaign)."""
-    if os.environ.get("ASYMQ_RESUME_COMMAND"):
-        return os.environ["ASYMQ_RESUME_COMMAND"]
+    campaign = os.environ.get("ASYMQ_RESUME_COMMAND")
+    if campaign:
+        return campaign
     sweep = hydra_cfg is not None and str(OmegaConf.select(hydra_cfg, "mode")) in ("MULTIRUN", "RunMode.MULTIRUN")
     from_cli = Path(sys.argv[0]).parts[-2:] == ("asymq", "__main__.py")
     args = sys.argv[1:] if from_cli else (["--multirun"] if sweep else []) + list((overrides or [[]])[0])

@@ -133,16 +133,16 @@ def test_bf16_as_fp32_products_round_once_like_a_bf16_kernel(kind, monkeypatch):
     monkeypatch.setattr("asymq.nets.BF16_AS_FP32", True)
     g = [torch.Generator().manual_seed(0)]
     if kind == "linear":
-        layer, x = EnsembleLinear(1, 2, 48, 64, g), torch.randn(1, 2, 96, 48, generator=g[0])
+        layer, x, out = EnsembleLinear(1, 2, 48, 64, g), torch.randn(1, 2, 96, 48, generator=g[0]), (1, 2, 96, 64)
     else:
-        layer, x = EnsembleConv2d(1, 4, 16, 3, 1, g), torch.randn(32, 4, 10, 10, generator=g[0])
+        layer, x, out = EnsembleConv2d(1, 4, 16, 3, 1, g), torch.randn(32, 4, 10, 10, generator=g[0]), (32, 16, 8, 8)
     with torch.no_grad():
         for param in layer.parameters():
             param.copy_(to_bf16_grid(param))
     exact = copy.deepcopy(layer).double()
     layer.compute_dtype, exact.compute_dtype = torch.bfloat16, torch.float64
     x = to_bf16_grid(x)
-    grad = to_bf16_grid(torch.randn(layer_pass(exact, x.double(), torch.zeros(()).double())[0].shape, generator=g[0]))
+    grad = to_bf16_grid(torch.randn(out, generator=g[0]))
     for name, got, want in zip(["output", "input grad", "weight grad", "bias grad"],
                                layer_pass(layer, x, grad), layer_pass(exact, x.double(), grad.double())):
         assert got.dtype == (torch.bfloat16 if name == "output" else torch.float32), name
