@@ -337,7 +337,8 @@ class Recorder:
             self.wandb.log({"step": step, "video/eval": wandb.Video(str(path), format="mp4")})
 
     def checkpointed(self, step: int) -> None:
-        self.summary["checkpoint_step"] = step
+        # a checkpoint between logged rows (SIGTERM's) is the furthest the run has got
+        self.summary.update(checkpoint_step=step, step=max(step, self.summary["step"] or 0))
         self._write_summary()
 
     def finish(self, status: str, error: str | None = None) -> None:

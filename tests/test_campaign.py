@@ -159,6 +159,9 @@ def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_s
     assert all(f"| {d.name} | interrupted | " in written for d in runs)
     steps = [summary(d).get("checkpoint_step") for d in runs]
     assert all(f"| {s:,} |" in written for s in steps if s)  # where each resumes
+    # a run stopped between logged rows has done the steps of its SIGTERM checkpoint, not of its last row
+    assert all(summary(d)["step"] == summary(d)["checkpoint_step"] for d in runs if summary(d).get("checkpoint_step"))
+    assert all(f"| {s:,} / 2,000 |" in written for s in steps if s)
 
 
 def test_an_unknown_stage_is_one_sentence(tmp_path):
