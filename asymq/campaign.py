@@ -177,10 +177,8 @@ def describe(stage: str, stage_dir: Path) -> str:
 def _where(run_dir: Path) -> tuple[str, int, int, int | None, float | None]:
     """A run's status, steps done, total steps, the checkpoint a relaunch resumes from, last evaluation."""
     s = read_summary(run_dir) or {}
-    ckpt = s.get("checkpoint_step") if checkpoint.exists(run_dir) else None
-    # (a summary written before SIGTERM's checkpoint counted its steps may lag behind it)
-    return (s.get("status", "no summary"), max(s.get("step") or 0, ckpt or 0), s.get("total_steps") or 0, ckpt,
-            s.get("final_eval_return"))
+    return (s.get("status", "no summary"), s.get("step") or 0, s.get("total_steps") or 0,
+            s.get("checkpoint_step") if checkpoint.exists(run_dir) else None, s.get("final_eval_return"))
 
 
 PACE_ROWS = 20  # train.csv rows (1,000 steps each by default) that --status's recent speed is read from
