@@ -99,16 +99,17 @@ def test_a_segment_without_its_pack_size_shows_it_unknown(results, tmp_path):
 
 def test_a_run_resumed_on_another_cpu_generation_names_both(results, tmp_path):
     """One model name covers CPUs that train at very different speeds ("AMD EPYC": Zen 1 to 5): a run
-    that resumed on another lists each machine, with the x86 family/model the recorder notes."""
+    that resumed on another lists each machine, with the x86 family/model the recorder notes, and each
+    commit, both in the order its segments trained."""
     run = results / "stage1" / "mse_s1"
     s = json.loads((run / "summary.json").read_text())
     epyc = {"host": "vm", "cpu": "AMD EPYC", "cpu_id": "25/17", "cores": 2}
-    s["segments"].append({**s["segments"][0], "from_step": s["step"] // 2, "machine": epyc})
+    s["segments"].append({**s["segments"][0], "from_step": s["step"] // 2, "machine": epyc, "commit": "0" * 40})
     (run / "summary.json").write_text(json.dumps(s))
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     row = next(line for line in page.read_text().splitlines() if line.startswith("| stage1/mse_s1 |"))
-    assert "| AMD EPYC (family/model 25/17), 2 cores; Xeon, 2 cores |" in row
+    assert "| Xeon, 2 cores; AMD EPYC (family/model 25/17), 2 cores | aaaaaaaaaaaa+dirty, 000000000000 |" in row  # training order
 
 
 @pytest.mark.parametrize("lacking, label", [((False,), "bf16 (as fp32 products)"), ((True, False), "bf16 (as fp32 products in part)"),
