@@ -299,7 +299,7 @@ def run_rows(runs) -> list[list[str]]:
     for r in runs.ok.sort_values(["run_dir"]).itertuples():
         s = read_summary(Path(r.run_dir)) or {}
         segments = s.get("segments") or []
-        # each machine and commit once, in the order the run's segments trained on them
+        # each machine and commit once, in the order the run's segments first trained on them
         commits = list(dict.fromkeys(short_commit(g.get("commit")) for g in segments)) or ["(not recorded)"]
         machines = list(dict.fromkeys(machine_label(g["machine"]) for g in segments if g.get("machine"))) or ["(not recorded)"]
         wall = float(s.get("wall_time_s") or math.nan)
@@ -461,7 +461,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                   "time, so it is lower than the median `sps` of train.csv that the notes quote. "
                   "Member-steps/s counts the steps of every run in the run's pack, weighted by segment; pack "
                   "size lists the pack's size per segment where a relaunch re-split it. Machines and commits "
-                  "are listed in the order the run's segments trained on them.")
+                  "are listed once each, in the order the run's segments first trained on them.")
         rows = run_rows(runs)
         if any(AS_FP32 in r[header.index("precision")] for r in rows):
             legend += (f" bf16 ({AS_FP32}): the run trained on a CPU without bf16 instructions, where a bf16 "
