@@ -88,6 +88,17 @@ def test_plan_packs_by_resume_step_and_says_so():
                      "#0, #1 from step 550000; #2, #3, #4 from step 400000; #5 from step 0"]
 
 
+def test_a_shapes_groups_at_different_steps_stay_side_by_side():
+    """A stopped pair of one shape resumes together, ahead of the next shape's fresh jobs, whatever
+    the preset's order: stage 3's seed 2 had its TD3 pair at 438k and 439k steps between its SAC-S
+    jobs, and the pair's second half used to wait for the SAC-S pair."""
+    from hydra_plugins.asymq_plugins.packed_launcher import Job, plan
+    shapes, resumes = ["td3", "sac", "td3", "sac"], [438020, None, 439172, None]
+    jobs = [Job(i, [], None, f"run{i}", key=k, resume=r) for i, (k, r) in enumerate(zip(shapes, resumes))]
+    packs, _ = plan(jobs, max_members=1, processes=2)
+    assert [[j.idx for j in p] for p in packs] == [[0], [2], [1], [3]]
+
+
 def test_finished_jobs_leave_the_plan_and_an_idle_core_takes_half_a_pack(tmp_path):
     """Two packs side by side, one far shorter: when it ends, the long pack checkpoints and goes on as
     two packs of one (resplit). A relaunch that adds seeds packs only the unfinished jobs, so they

@@ -137,9 +137,10 @@ def split(items: List[Any], parts: int) -> List[List[Any]]:
 
 def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[List[Job]], List[str]]:
     """Packs (lists of jobs, sweep order inside) and the notes to log. Jobs pack by shape and by the
-    checkpoint step they resume from (a population trains from one step). Groups keep the order of
-    their first job; each is cut into ceil(n / max_members) packs, and while fewer packs than
-    ``processes`` exist, the group with the largest pack is cut once more."""
+    checkpoint step they resume from (a population trains from one step). Shapes keep the order of
+    their first job, and a shape's groups (one per resume step) stay side by side in the order of
+    theirs, so a stopped pair resumes together; each group is cut into ceil(n / max_members) packs,
+    and while fewer packs than ``processes`` exist, the group with the largest pack is cut once more."""
     if max_members < 1:
         raise ValueError(f"hydra.launcher.max_members must be >= 1 (got {max_members}).")
     shapes: Dict[Any, List[Job]] = {}
@@ -148,7 +149,8 @@ def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[Li
         shape = job.key if job.key is not None else ("alone", job.idx)
         shapes.setdefault(shape, []).append(job)
         groups.setdefault((shape, job.resume), []).append(job)
-    members = list(groups.values())
+    order = {shape: i for i, shape in enumerate(shapes)}
+    members = [g for (shape, _), g in sorted(groups.items(), key=lambda kv: order[kv[0][0]])]
     parts = [math.ceil(len(g) / max_members) for g in members]
     while members and sum(parts) < processes:
         sizes = [math.ceil(len(g) / p) for g, p in zip(members, parts)]
