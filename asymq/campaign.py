@@ -186,12 +186,14 @@ PACE_ROWS = 20  # train.csv rows (1,000 steps each by default) that --status's r
 
 def pace(run_dir: Path, steps_left: int) -> tuple[float, float] | None:
     """A run's recent env steps/s (the median of train.csv's ``sps`` over its last ``PACE_ROWS``
-    rows) and the hours its ``steps_left`` take at that speed; None before it has logged."""
+    trained rows) and the hours its ``steps_left`` take at that speed; None before it has trained.
+    Rows of the random warm-up (no update yet, so ``critic_loss`` is nan) run some 20× faster than
+    training and would promise a run in warm-up an end within minutes, so they do not count."""
     path = run_dir / "train.csv"
     if not path.exists():
         return None
     with path.open() as f:
-        rows = deque(csv.DictReader(f), maxlen=PACE_ROWS)
+        rows = deque((r for r in csv.DictReader(f) if r.get("critic_loss") != "nan"), maxlen=PACE_ROWS)
     sps = [float(r["sps"]) for r in rows if r.get("sps") not in (None, "", "nan")]
     speed = statistics.median(sps) if sps else 0.0
     return (speed, steps_left / speed / 3600) if speed > 0 else None

@@ -191,6 +191,24 @@ def test_status_gives_an_unfinished_runs_recent_speed_and_the_hours_left_at_it(t
     assert "steps/s" not in campaign.standing("stage", tmp_path / "stage")
 
 
+def test_status_leaves_the_random_warm_up_out_of_a_runs_speed(tmp_path):
+    """Warm-up rows (no update yet: critic_loss nan) run far faster than training; a run still in
+    them has no speed yet, and once it trains only its trained rows count."""
+    import json
+
+    run = tmp_path / "stage" / "seed=1"
+    run.mkdir(parents=True)
+    (run / "summary.json").write_text(json.dumps({"status": "interrupted", "step": 25_000, "total_steps": 1_000_000}))
+    warm_up = "".join(f"{1000 * (i + 1)},nan,1800.0\n" for i in range(25))
+    (run / "train.csv").write_text("step,critic_loss,sps\n" + warm_up)
+    assert campaign.pace(run, 975_000) is None
+    assert "steps/s" not in campaign.standing("stage", tmp_path / "stage")
+    trained = "".join(f"{1000 * (i + 26)},0.5,75.0\n" for i in range(5))
+    (run / "train.csv").write_text("step,critic_loss,sps\n" + warm_up + trained)
+    speed, hours = campaign.pace(run, 900_000)
+    assert speed == 75.0 and hours == 900_000 / 75 / 3600
+
+
 def test_the_command_line_selects_planned_runs_and_never_makes_new_ones():
     """A value of a stage's own key picks runs from its plan. As a plain Hydra override, stage 3's
     ``algo=td3`` would also turn SAC-S's grid (T = 5) into a TD3+SMSE run at T = 5, and stage 1's
