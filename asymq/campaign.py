@@ -223,7 +223,7 @@ def standing(stage: str, stage_dir: Path) -> str:
         lines.append(f"  {d.name}: {status}, {step:,}/{total:,} steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
                      + ("" if last is None else f", last evaluation {last:.1f}")
                      + ("" if status == "finished" or not (p := pace(d, total - step)) else
-                        f"; {p[0]:.0f} steps/s over its last {PACE_ROWS} logged rows, about "
+                        f"; {p[0]:.0f} steps/s over its last {PACE_ROWS} trained rows, about "
                         f"{p[1]:.1f} h left at that speed"))
     return "\n".join(lines)
 
@@ -253,7 +253,7 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
         f"Where the unfinished runs stood at {when}, when the campaign runner stopped or collected "
         f"({len(dirs) - len(open_)} of {len(dirs)} run dirs finished). A relaunch on the same machine "
         "resumes each from its checkpoint; on a fresh one they start over.\n\n"
-        f"| run | status | steps | checkpoint | last evaluation | steps/s, last {PACE_ROWS} rows |\n"
+        f"| run | status | steps | checkpoint | last evaluation | steps/s, last {PACE_ROWS} trained rows |\n"
         "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
     return path
 

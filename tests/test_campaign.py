@@ -184,7 +184,7 @@ def test_status_gives_an_unfinished_runs_recent_speed_and_the_hours_left_at_it(t
     os.utime(run / "summary.json", (three_hours_ago, three_hours_ago))
     line = campaign.standing("stage", tmp_path / "stage").splitlines()[1]
     assert "seed=1: running (summary written 3.0 h ago), 100,000/1,000,000 steps" in line
-    assert line.endswith(f"100 steps/s over its last {campaign.PACE_ROWS} logged rows, about 2.5 h left at that speed")
+    assert line.endswith(f"100 steps/s over its last {campaign.PACE_ROWS} trained rows, about 2.5 h left at that speed")
     written = campaign.write_standing(tmp_path / "stage", tmp_path / "results").read_text()  # the page's copy
     assert "| seed=1 | running | 100,000 / 1,000,000 | none: starts over | – | 100 (2.5 h left) |" in written
     (run / "summary.json").write_text(json.dumps({"status": "finished", "step": 1_000_000, "total_steps": 1_000_000}))
