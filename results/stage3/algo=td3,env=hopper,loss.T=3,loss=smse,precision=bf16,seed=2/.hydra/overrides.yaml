@@ -1,0 +1,7 @@
+- env=hopper
+- seed=2
+- precision=bf16
+- algo=td3
+- loss=smse
+- loss.T=3
+- campaign=stage3

@@ -1,0 +1,6 @@
+- env=hopper
+- seed=2
+- precision=bf16
+- algo=td3
+- loss=mse
+- campaign=stage3
