@@ -143,14 +143,11 @@ def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[Li
     and while fewer packs than ``processes`` exist, the group with the largest pack is cut once more."""
     if max_members < 1:
         raise ValueError(f"hydra.launcher.max_members must be >= 1 (got {max_members}).")
-    shapes: Dict[Any, List[Job]] = {}
-    groups: Dict[Any, List[Job]] = {}
+    shapes: Dict[Any, Dict[Optional[int], List[Job]]] = {}  # shape -> resume step -> its jobs
     for job in jobs:
         shape = job.key if job.key is not None else ("alone", job.idx)
-        shapes.setdefault(shape, []).append(job)
-        groups.setdefault((shape, job.resume), []).append(job)
-    order = {shape: i for i, shape in enumerate(shapes)}
-    members = [g for (shape, _), g in sorted(groups.items(), key=lambda kv: order[kv[0][0]])]
+        shapes.setdefault(shape, {}).setdefault(job.resume, []).append(job)
+    members = [group for steps in shapes.values() for group in steps.values()]
     parts = [math.ceil(len(g) / max_members) for g in members]
     while members and sum(parts) < processes:
         sizes = [math.ceil(len(g) / p) for g, p in zip(members, parts)]
@@ -160,13 +157,10 @@ def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[Li
         parts[best] += 1
     packs = [pack for g, p in zip(members, parts) for pack in split(g, p)]
     notes = []
-    for shape in shapes.values():
-        if len(shape) == 1:
-            job = shape[0]
+    for steps in shapes.values():
+        if sum(map(len, steps.values())) == 1:
+            job = next(iter(steps.values()))[0]
             notes.append(f"#{job.idx} runs unpacked: {why_alone(job, [j for j in jobs if j is not job])}")
-        steps = {}
-        for job in shape:
-            steps.setdefault(job.resume, []).append(job)
         if len(steps) > 1:
             notes.append("jobs of one shape resume from different steps, so they train in separate packs: " + "; ".join(
                 f"{describe(js)} from {'step 0' if s is None else f'step {s}'}" for s, js in steps.items()))
