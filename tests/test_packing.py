@@ -157,7 +157,9 @@ def _launch(sweep_dir: Path, *args: str) -> subprocess.Popen:
 def test_killed_packed_sweep_resumes_every_member(tmp_path):
     """SIGTERM reaches both packs (two processes of two members); each checkpoints and stops. The
     relaunch resumes all four; rows up to the resume step are the uninterrupted run's, bit for bit
-    (after it, episodes restart by design: the simulator state is not checkpointed)."""
+    (after it, episodes restart by design: the simulator state is not checkpointed). Under load the
+    relaunch's two packs can drift apart, and the launcher then re-splits the slower one for the
+    idle core: a second resume, further on. Rows up to the first resume are the first process's."""
     args = ["seed=1,2", "loss=smse", "loss.T=3,20", *TINY, "total_steps=600", "checkpoint_every=200", "eval_every=300"]
     d = tmp_path / "killed"
     d.mkdir()
@@ -184,11 +186,12 @@ def test_killed_packed_sweep_resumes_every_member(tmp_path):
     assert whole.returncode == 0, out[-3000:]
     for name, run in runs.items():
         s = summary(run)
-        assert s["status"] == "finished" and s["resumed_from_step"] >= 200
+        first_resume = s["segments"][1]["from_step"]
+        assert s["status"] == "finished" and first_resume >= 200
         for csv, every in (("train.csv", 100), ("eval.csv", 300)):
             df, full = without_timing(run / csv), without_timing(run_dirs(ref)[name] / csv)
             assert list(df.step) == list(range(every, 601, every))
-            before = df.step <= s["resumed_from_step"]
+            before = df.step <= first_resume
             pd.testing.assert_frame_equal(df[before], full[before], rtol=0, atol=0)
 
 
