@@ -2,7 +2,7 @@
 side by side as the campaign's launcher runs them (one pack per core), and the hours a 1M-step
 run takes at that pace: what a campaign piece that must finish within one working session holds.
 
-    python benchmarks/campaign_pace.py [--members 1,2,3] [--steps 3000] [--warmup 1000] [--side-by-side 2] ARM...
+    python benchmarks/campaign_pace.py [--members 1,2,3] [--steps 3000] [--warmup 1000] [--side-by-side 2] [--threads 1] ARM...
 
 ARM is one run's overrides as a campaign stage sets them (asymq/conf/campaign/<stage>.yaml), e.g.
 ``algo=dqn env=minatar_breakout loss=smse loss.T=20`` (stage 4) or
@@ -33,6 +33,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000, help="trained env steps per measurement")
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before training")
     parser.add_argument("--side-by-side", type=int, default=2, help="packs trained at once (the campaign: 2)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads per process (the campaign: 1)")
     parser.add_argument("--rounds", type=int, default=1)
     args = parser.parse_args()
     bad = [a for a in args.arm if "=" not in a]
@@ -44,11 +45,12 @@ def main() -> None:
     per_member: dict[int, list[float]] = {n: [] for n in sizes}
     for rnd in range(args.rounds):
         for n in sizes:
-            done = collect([spawn("asymq", n, 1, args.steps, args.warmup, {}, precision, arm)
+            done = collect([spawn("asymq", n, args.threads, args.steps, args.warmup, {}, precision, arm)
                             for _ in range(args.side_by_side)])
             per_member[n].append(statistics.mean(d["sps"] for d in done) / n)
             print(f"  round {rnd + 1}: E={n}: {per_member[n][-1]:.0f} steps/s per member", file=sys.stderr, flush=True)
-    print(f"{arm} precision={precision}: {args.side_by_side} pack(s) side by side, {args.warmup} random steps then "
+    print(f"{arm} precision={precision}: {args.side_by_side} pack(s) side by side, "
+          f"{args.threads} thread(s) each, {args.warmup} random steps then "
           f"{args.steps} trained, median of {args.rounds} round(s)")
     print("| members per pack | steps/s per member | member-steps/s, all packs | hours for 1M steps |")
     print("|---|---|---|---|")
