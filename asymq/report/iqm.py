@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# Fewer seeds than this in an arm give no bootstrap interval: from 2 seeds a resample can only be one
+# of 3 multisets, so the "interval" is little more than the extremes of the seeds. The tables bold
+# no cell of fewer seeds either.
+MIN_SEEDS_FOR_INTERVAL = 3
+
 
 def trimmed_mean(x: np.ndarray, cut: float = 0.25) -> np.ndarray:
     """Mean over the last axis without its lowest and highest ``int(cut · n)`` values

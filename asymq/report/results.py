@@ -36,9 +36,9 @@ import numpy as np
 import pandas as pd
 
 from asymq.recorder import read_summary
-from asymq.report.iqm import iqm
+from asymq.report.iqm import MIN_SEEDS_FOR_INTERVAL, iqm
 from asymq.report.runs import load
-from asymq.report.tables import num, steps_label
+from asymq.report.tables import num, seeds_text, steps_label
 
 REPS = 10_000
 # Paper Table 1 (the paper ran -v3; x 10^3 there): (env, algo, loss) -> (mean, std) over 5 seeds.
@@ -145,11 +145,6 @@ def _due(planned: Planned, *arms: pd.Series) -> int:
     return min(planned.get((a.env, a.algo, a.loss, a.precision), 0) for a in arms)
 
 
-# Fewer seeds than this in an arm give no bootstrap interval: from 2 seeds a resample can only be one
-# of 3 multisets, so the "interval" is little more than the extremes of the seeds' differences.
-MIN_SEEDS_FOR_INTERVAL = 3
-
-
 def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
     """``arm`` − ``base``: the difference of their means, its bootstrap interval, and
     ``judge(diff, lo, hi, n)`` once every planned seed of both arms is in (else "no verdict yet")."""
@@ -158,11 +153,7 @@ def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
     return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi, "n": n,
             "scale": max(abs(arm["mean"]), abs(base["mean"])),
             "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else
-                       f"no verdict: {_seeds(n)}" if n < MIN_SEEDS_FOR_INTERVAL else judge(diff, lo, hi, n)}
-
-
-def _seeds(n: int) -> str:
-    return f"{n} seed{'' if n == 1 else 's'}"
+                       f"no verdict: {seeds_text(n)}" if n < MIN_SEEDS_FOR_INTERVAL else judge(diff, lo, hi, n)}
 
 
 def _interval(c: dict, ref: float | None = None) -> str:
@@ -172,7 +163,7 @@ def _interval(c: dict, ref: float | None = None) -> str:
     of 42 is printed as returns are, "42", not "41.76")."""
     r = ref if ref is not None else max(abs(c["diff"]), abs(c["lo"]), abs(c["hi"]), c.get("scale", 0))
     if c["n"] < MIN_SEEDS_FOR_INTERVAL:
-        return f"{num(c['diff'], r)} ({_seeds(c['n'])}: no interval)"
+        return f"{num(c['diff'], r)} ({seeds_text(c['n'])}: no interval)"
     return f"{num(c['diff'], r)} [{num(c['lo'], r)}, {num(c['hi'], r)}]"
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from asymq.report.iqm import iqm_ci
+from asymq.report.iqm import MIN_SEEDS_FOR_INTERVAL, iqm_ci
 from asymq.report.runs import Runs, whole, with_labels
 
 
@@ -58,6 +58,10 @@ def steps_label(x: float, _: object = None) -> str:
     return f"{x / 1e6:g}M" if abs(x) >= 1e6 else f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"
 
 
+def seeds_text(n: int) -> str:
+    return f"{n} seed{'' if n == 1 else 's'}"
+
+
 def mean_std(m: float, s: float) -> str:
     return num(m) if math.isnan(s) else f"{num(m)} ± {num(s, m)}"
 
@@ -84,8 +88,9 @@ def _best_per_family(stats: pd.DataFrame) -> pd.DataFrame:
 
 
 def _env_table(best: pd.DataFrame, name: str, caption: str, t_columns: bool) -> Table:
-    """Env rows × family columns, best mean per env in bold. ``t_columns``: T in its own column
-    (Tables 3–4), else beside the number (Table 1)."""
+    """Env rows × family columns, best mean per env in bold among the cells of at least
+    MIN_SEEDS_FOR_INTERVAL seeds; a cell of fewer seeds than its row's most says how many.
+    ``t_columns``: T in its own column (Tables 3–4), else beside the number (Table 1)."""
     fams = sorted(best.family.unique())
     t_fams = [f for f in fams if best[best.family == f]["T"].notna().any()] if t_columns else []
     header = ["env", *[f"T ({f})" for f in t_fams], *fams]
@@ -98,10 +103,13 @@ def _env_table(best: pd.DataFrame, name: str, caption: str, t_columns: bool) -> 
                 row.append("")
                 continue
             r = by.loc[f]
-            text = mean_std(r["mean"], r["std"])
-            row.append(text + (f" (T={t_text(r['T'])})" if not t_columns and "T=" in r.method else ""))
-        top = g["mean"].max()
-        bold |= {(i, 1 + len(t_fams) + j) for j, f in enumerate(fams) if f in by.index and by.loc[f, "mean"] == top}
+            notes = [f"T={t_text(r['T'])}"] if not t_columns and "T=" in r.method else []
+            if r.n < g.n.max():
+                notes.append(seeds_text(r.n))
+            row.append(mean_std(r["mean"], r["std"]) + (f" ({', '.join(notes)})" if notes else ""))
+        ranked = g[g.n >= MIN_SEEDS_FOR_INTERVAL]
+        bold |= {(i, 1 + len(t_fams) + j) for j, f in enumerate(fams)
+                 if f in ranked.family.values and by.loc[f, "mean"] == ranked["mean"].max()}
         rows.append(row)
     return Table(name, caption, header, rows, bold)
 
@@ -111,7 +119,8 @@ def table1(stats: pd.DataFrame) -> Table | None:
     if cont.empty:
         return None
     return _env_table(_best_per_family(cont), "table1_final_return",
-                      "Table 1 style: final evaluation return, mean ± std (ddof=1) over seeds; best per env in bold", False)
+                      "Table 1 style: final evaluation return, mean ± std (ddof=1) over seeds; best per env in bold, "
+                      f"among cells of {MIN_SEEDS_FOR_INTERVAL} or more seeds", False)
 
 
 def table34(stats: pd.DataFrame) -> Table | None:
@@ -119,7 +128,8 @@ def table34(stats: pd.DataFrame) -> Table | None:
     if disc.empty:
         return None
     return _env_table(_best_per_family(disc), "table34_discrete",
-                      "Tables 3–4 style: discrete games, final return mean ± std over seeds at the best T", True)
+                      "Tables 3–4 style: discrete games, final return mean ± std over seeds at the best T; best in "
+                      f"bold, among cells of {MIN_SEEDS_FOR_INTERVAL} or more seeds", True)
 
 
 def table2(stats: pd.DataFrame) -> Table | None:
@@ -186,7 +196,8 @@ def iqm_table(stats: pd.DataFrame, reps: int) -> Table | None:
     if stats.empty:
         return None
     rows = [[r.env_id, r.method, str(r.n), mean_std(r.mean, r.std),
-             f"{num(r.iqm)} [{num(r.ci_low, r.iqm)}, {num(r.ci_high, r.iqm)}]"] for r in stats.itertuples()]
+             f"{num(r.iqm)} [{num(r.ci_low, r.iqm)}, {num(r.ci_high, r.iqm)}]" if r.n >= MIN_SEEDS_FOR_INTERVAL
+             else f"{num(r.iqm)} ({seeds_text(r.n)}: no interval)"] for r in stats.itertuples()]
     return Table("iqm", f"Final return per method: IQM over seeds with a 95% stratified-bootstrap CI ({reps} "
                  "replicates, percentile method, as rliable)", ["env", "method", "seeds", "mean ± std", "IQM [95% CI]"], rows)
 
