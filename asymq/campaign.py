@@ -251,7 +251,7 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
     results.mkdir(parents=True, exist_ok=True)
     path.write_text(
         f"Where the unfinished runs stood at {when}, when the campaign runner stopped or collected "
-        f"({len(dirs) - len(open_)} of {len(dirs)} run dirs finished). A relaunch on the same machine "
+        f"({len(dirs) - len(open_)} of the {len(dirs)} runs started so far finished). A relaunch on the same machine "
         "resumes each from its checkpoint; on a fresh one they start over.\n\n"
         f"| run | status | steps | checkpoint | last evaluation | steps/s, last {PACE_ROWS} trained rows |\n"
         "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")

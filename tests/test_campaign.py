@@ -102,7 +102,7 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
     assert collected.returncode == 0 and "copied 0 into" in collected.stdout, collected.stderr
     written = (tmp_path / "results" / "tiny" / "standing.md").read_text()  # for the results page
     rows = [line for line in written.splitlines() if line.startswith("| algo=")]
-    assert "0 of 4 run dirs finished" in written and len(rows) == len(list(stage.glob("*/.hydra")))
+    assert "0 of the 4 runs started so far finished" in written and len(rows) == len(list(stage.glob("*/.hydra")))
     steps = [summary(d).get("checkpoint_step") for d in stage.glob("*/") if (d / "summary.json").exists()]
     assert all(f"| {s:,} |" in written for s in steps if s)  # the step each resumes from
 
