@@ -158,13 +158,13 @@ def test_tables_show_the_numbers_best_per_env_in_bold(report):
     assert f"| {np.mean(HOPPER_MSE):.0f} ± {np.std(HOPPER_MSE, ddof=1):.0f} |" in hopper  # 400 ± 354, 5 seeds
     assert "**3300 ± 300 (T=3, 3 seeds)**" in hopper  # best T of the SMSE family, in bold; fewer seeds than MSE's 5
     ant = next(line for line in t1.splitlines() if line.startswith("| Ant-v4"))
-    assert "| 1625 ± 35 |" in ant and "1600 ± 141 (T=5)" in ant and "**" not in ant  # 2 seeds each: none ranked
+    assert "| 1625 ± 35 (2 seeds) |" in ant and "1600 ± 141 (T=5, 2 seeds)" in ant and "**" not in ant  # none ranked
     assert "99999" not in t1 and "88888" not in t1
     assert r"\textbf{3300 $\pm$ 300 (T=3, 3 seeds)}" in (report / "table1_final_return.tex").read_text()
     t2 = (report / "table2_best_temperature.md").read_text()
     assert "| Hopper-v4 | 3 (3300 ± 300; T ∈ {3, 5}) |" in t2 and "| Ant-v4 | 5 (1600 ± 141; T ∈ {3, 5}) |" in t2
     t34 = (report / "table34_discrete.md").read_text()
-    assert "| MinAtar/Breakout-v0 | 1 | 10.00 ± 1.41 | 11.00 ± 1.41 | 16.00 ± 1.41 |" in t34
+    assert "| MinAtar/Breakout-v0 | 1 | 10.00 ± 1.41 (2 seeds) | 11.00 ± 1.41 (2 seeds) | 16.00 ± 1.41 (2 seeds) |" in t34
     assert "Breakout" not in t1  # discrete games have their own table
     iqm_rows = (report / "iqm.md").read_text()
     assert "| Hopper-v4 | ddpg+mse | 5 | 400 ± 354 | 300 [133, 800] |" in iqm_rows  # rliable's interval (RLIABLE["a"])
@@ -173,15 +173,18 @@ def test_tables_show_the_numbers_best_per_env_in_bold(report):
 
 def test_a_cell_of_fewer_seeds_is_not_ranked_above_cells_of_more():
     """A 2-seed arm with the highest mean is labelled with its seeds and not bold; the best arm of
-    at least MIN_SEEDS_FOR_INTERVAL seeds is (the stage-3 situation: TD3 at 2 of 5 seeds)."""
-    from asymq.report.tables import table1
+    at least MIN_SEEDS_FOR_INTERVAL seeds is (the stage-3 situation: TD3 at 2 of 5 seeds). A family's
+    cell is its best T among the T of that many seeds: one lucky seed at T = 5 does not hide T = 3's five."""
+    from asymq.report.tables import table1, table2
     arms = [("ddpg+mse", 5, 1600.0, 470.0), ("ddpg+smse(T=3)", 5, 3260.0, 150.0), ("td3+mse", 2, 3540.0, 200.0),
-            ("sac_s+mse", 1, 796.0, math.nan)]
+            ("sac_s+mse", 1, 796.0, math.nan), ("ddpg+smse(T=5)", 1, 3400.0, math.nan)]
     stats = pd.DataFrame([{"env": "hopper", "env_id": "Hopper-v4", "discrete": False, "method": m,
-                           "family": m.split("(")[0], "T": 3.0 if "T=" in m else math.nan, "n": n, "mean": mean,
+                           "family": m.split("(")[0], "T": float(m[-2]) if "T=" in m else math.nan, "n": n, "mean": mean,
                            "std": std} for m, n, mean, std in arms])
     [row] = [line for line in table1(stats).markdown().splitlines() if line.startswith("| Hopper-v4")]
     assert row == "| Hopper-v4 | 1600 ± 470 | **3260 ± 150 (T=3)** | 796 (1 seed) | 3540 ± 200 (2 seeds) |"
+    [best_t] = [line for line in table2(stats).markdown().splitlines() if line.startswith("| Hopper-v4")]
+    assert best_t == "| Hopper-v4 | 3 (3260 ± 150; T ∈ {3, 5}) |"
 
 
 def test_table5_best_mean_return_steps_hours_and_flops(report):

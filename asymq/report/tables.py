@@ -83,13 +83,15 @@ def t_text(T: float) -> str:
 
 
 def _best_per_family(stats: pd.DataFrame) -> pd.DataFrame:
-    """Per (env, family) the group with the best mean final return."""
-    return stats.loc[stats.groupby(["env", "family"])["mean"].idxmax()]
+    """Per (env, family) the group with the best mean final return: among its groups of at least
+    MIN_SEEDS_FOR_INTERVAL seeds where it has any (one lucky seed of a T does not hide five)."""
+    ranked = stats.assign(enough=stats.n >= MIN_SEEDS_FOR_INTERVAL).sort_values(["enough", "mean"], ascending=False)
+    return ranked.groupby(["env", "family"], sort=False).head(1).drop(columns="enough")
 
 
 def _env_table(best: pd.DataFrame, name: str, caption: str, t_columns: bool) -> Table:
     """Env rows × family columns, best mean per env in bold among the cells of at least
-    MIN_SEEDS_FOR_INTERVAL seeds; a cell of fewer seeds than its row's most says how many.
+    MIN_SEEDS_FOR_INTERVAL seeds; a cell of fewer seeds than that, or than its row's most, says how many.
     ``t_columns``: T in its own column (Tables 3–4), else beside the number (Table 1)."""
     fams = sorted(best.family.unique())
     t_fams = [f for f in fams if best[best.family == f]["T"].notna().any()] if t_columns else []
@@ -104,7 +106,7 @@ def _env_table(best: pd.DataFrame, name: str, caption: str, t_columns: bool) -> 
                 continue
             r = by.loc[f]
             notes = [f"T={t_text(r['T'])}"] if not t_columns and "T=" in r.method else []
-            if r.n < g.n.max():
+            if r.n < g.n.max() or r.n < MIN_SEEDS_FOR_INTERVAL:
                 notes.append(seeds_text(r.n))
             row.append(mean_std(r["mean"], r["std"]) + (f" ({', '.join(notes)})" if notes else ""))
         ranked = g[g.n >= MIN_SEEDS_FOR_INTERVAL]
@@ -146,7 +148,8 @@ def table2(stats: pd.DataFrame) -> Table | None:
         tried = lambda f: ", ".join(t_text(t) for t in sorted(here[here.family == f]["T"]))  # noqa: E731
         cell = lambda r, f: f"{t_text(r['T'])} ({mean_std(r['mean'], r['std'])}; T ∈ {{{tried(f)}}})"  # noqa: E731
         rows.append([env_id, *[cell(by.loc[f], f) if f in by.index else "" for f in fams]])
-    return Table("table2_best_temperature", "Table 2 style: best T per env by mean final return (its return; the T tried)",
+    return Table("table2_best_temperature", "Table 2 style: best T per env by mean final return, among T of "
+                 f"{MIN_SEEDS_FOR_INTERVAL} or more seeds where there are any (its return; the T tried)",
                  ["env", *fams], rows)
 
 
