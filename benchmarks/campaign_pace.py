@@ -36,6 +36,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads per process (the campaign: 1)")
     parser.add_argument("--rounds", type=int, default=1)
     args = parser.parse_args()
+    if args.threads < 1:
+        sys.exit(f"error: --threads {args.threads}: give 1 or more torch threads per process.")
     bad = [a for a in args.arm if "=" not in a]
     if bad:
         sys.exit(f"error: {' '.join(bad)} is not an override; give the arm as k=v pairs, e.g. algo=dqn env=minatar_breakout.")
