@@ -181,13 +181,14 @@ def test_killed_packed_sweep_resumes_every_member(tmp_path):
     assert again.returncode == 0, out[-3000:]
     ref = tmp_path / "ref"
     ref.mkdir()
-    whole = _launch(ref, *args)
+    whole = _launch(ref, *args, "hydra.launcher.resplit=false")  # uninterrupted, even if its packs drift apart
     out, _ = whole.communicate(timeout=120)
     assert whole.returncode == 0, out[-3000:]
     for name, run in runs.items():
         s = summary(run)
+        assert s["status"] == "finished" and len(s["segments"]) >= 2, s["segments"]
         first_resume = s["segments"][1]["from_step"]
-        assert s["status"] == "finished" and first_resume >= 200
+        assert first_resume >= 200
         for csv, every in (("train.csv", 100), ("eval.csv", 300)):
             df, full = without_timing(run / csv), without_timing(run_dirs(ref)[name] / csv)
             assert list(df.step) == list(range(every, 601, every))
