@@ -1,6 +1,7 @@
 """``python -m asymq k=v ...``: Hydra composes conf/ into one run config and trains it."""
 from __future__ import annotations
 
+import difflib
 import logging
 import os
 import sys
@@ -10,6 +11,7 @@ import hydra
 from omegaconf import DictConfig
 
 log = logging.getLogger("asymq")
+CONF = Path(__file__).parent / "conf"
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
@@ -63,11 +65,32 @@ def check_output_dirs(argv: list[str]) -> str | None:
     return None
 
 
+def check_choices(argv: list[str]) -> str | None:
+    """One sentence when a config group on the command line (``env=hoper``, ``--multirun
+    loss=mse,smsee``) names none of its configs: the closest one, and the group's choices. Hydra
+    would print its own list, with the groups' private bases (``_mujoco``) among the choices."""
+    from omegaconf import OmegaConf
+
+    defaults = OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml").defaults)
+    groups = {key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry}  # "optional paper": paper
+    for arg in argv:
+        key, _, value = arg.lstrip("+").partition("=")
+        if key not in groups or not value or any(c in value for c in "()[]{}$*"):
+            continue  # not a group, or a sweep function (glob(*), choice(...)) or interpolation
+        options = sorted(p.stem for p in (CONF / key).glob("*.yaml") if not p.stem.startswith("_"))
+        for choice in value.split(","):
+            if choice not in options:
+                close = difflib.get_close_matches(choice, options, n=1)
+                hint = f" (did you mean {key}={close[0]}?)" if close else ""
+                return f"{key}={choice} names no {key} config{hint}; choose from {', '.join(options)}."
+    return None
+
+
 if __name__ == "__main__":
     # Each run owns its W&B service. One inherited through WANDB_SERVICE (from a parent process that
     # used wandb) outlives a killed run and keeps its run id "in use", so the resume could not rejoin it.
     os.environ.pop("WANDB_SERVICE", None)
-    problem = check_output_dirs(sys.argv[1:])
+    problem = check_choices(sys.argv[1:]) or check_output_dirs(sys.argv[1:])
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

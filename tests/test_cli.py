@@ -35,6 +35,9 @@ from conftest import SHORT, SMALL_NETS, cli, summary, wandb_records
     (["algo=nope"], "sac_d"),
     (["loss=nope"], "smse_star"),
     (["env=nope"], "halfcheetah"),
+    (["env=hoper"], "env=hoper names no env config (did you mean env=hopper?); choose from ant,"),
+    (["--multirun", "loss=mse,smsee"], "loss=smsee names no loss config (did you mean loss=smse?)"),
+    (["env=_mujoco"], "env=_mujoco names no env config; choose from"),  # a private base is no choice
     (["loss.tau=1"], "Key 'tau' is not in struct"),
 ])
 def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
