@@ -12,6 +12,8 @@ import math
 import os
 import shlex
 import sys
+import types
+import typing
 from pathlib import Path
 from typing import TextIO
 
@@ -158,17 +160,54 @@ def settings_of(cls: type) -> list[str]:
     return names
 
 
+def declared_types(cls: type) -> dict[str, object]:
+    """The annotated type of each setting of ``cls``: from its and its bases' ``__init__``, then
+    ``check``, whose annotations win (a loss is built from tensors but configured with numbers)."""
+    hints: dict[str, object] = {}
+    for method in ("__init__", "check"):
+        for klass in reversed(cls.__mro__):
+            fn = vars(klass).get(method)
+            if fn is not None and not klass.__module__.startswith(("torch", "builtins")):
+                hints.update(typing.get_type_hints(getattr(fn, "__func__", fn)))
+    return hints
+
+
+def fits(value: object, hint: object) -> bool:
+    """Whether a config value is of an annotated type; types a config cannot hold pass unchecked."""
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint in (bool, str, type(None)):
+        return isinstance(value, hint)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return any(fits(value, h) for h in typing.get_args(hint))
+    if typing.get_origin(hint) is list:
+        return isinstance(value, list) and all(fits(v, typing.get_args(hint)[0]) for v in value)
+    return True
+
+
+def described(hint: object) -> str:
+    """An annotated type in words, as the error sentences name it."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return " or ".join(described(h) for h in typing.get_args(hint))
+    if typing.get_origin(hint) is list:
+        return f"a list of {described(typing.get_args(hint)[0]).removeprefix('a ')}s"
+    return {float: "a number", int: "a whole number", bool: "true or false", str: "a string",
+            type(None): "null"}.get(hint, str(hint))
+
+
 def check_params(group: str, name: str, params: dict, cls: type, also: tuple[str, ...] = ()) -> None:
-    """Every ``group.key`` must be a setting of ``cls`` (or in ``also``); loss parameters must be numbers."""
-    accepted = settings_of(cls) + list(also)
+    """Every ``group.key`` must be a setting of ``cls`` (or in ``also``), of the type it is annotated
+    with (a number where the code compares numbers: ``algo.lr=abc`` is one sentence, not a TypeError)."""
+    accepted, types_of = settings_of(cls) + list(also), declared_types(cls)
     for key, value in params.items():
         if key not in accepted and key != "name":
             have = f"its settings: {', '.join(accepted)}" if accepted else "it has no settings"
             raise ConfigError(f"{group}.{key} is not a setting of {group}={name} ({have}); "
                               f"remove it or correct its name.")
-        if group == "loss" and value is not None and (
-                isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value)):
-            raise ConfigError(f"loss.{key} must be a number (got {value}).")
+        if key in types_of and not fits(value, types_of[key]):
+            raise ConfigError(f"{group}.{key} must be {described(types_of[key])} (got {value}).")
 
 
 def validate(cfg: DictConfig) -> None:

@@ -103,6 +103,15 @@ def test_td3_and_sac_d_are_their_parents_plus_knobs():
     (["wandb.mode=cloud"], "wandb.mode must be"),
     (["device=tpu"], "device must be auto, cpu or cuda"),
     (["loss=smse_star", "loss.every=0"], "loss.every"),
+    # a value of the wrong type is named before any comparison could raise a TypeError
+    (["algo.lr=abc"], r"algo.lr must be a number \(got abc\)"),
+    (["algo.gamma=true"], r"algo.gamma must be a number \(got True\)"),  # a bool passes 0 <= True <= 1
+    (["algo.utd=abc"], "algo.utd must be a number"),
+    (["algo=td3", "algo.policy_noise=x"], "algo.policy_noise must be a number"),
+    (["algo=sac_s", "algo.autotune=maybe"], "algo.autotune must be true or false"),
+    (["algo.hidden=[64,abc]"], "algo.hidden must be a list of whole numbers"),
+    (["algo=dqn", "env=cartpole", "algo.target_every=1.5"], "algo.target_every must be a whole number"),
+    (["loss.clip=abc"], "loss.clip must be a number or null"),
 ])
 def test_validation_names_the_fix(overrides, words):
     with pytest.raises(ConfigError, match=words):
