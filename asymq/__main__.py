@@ -65,19 +65,26 @@ def check_output_dirs(argv: list[str]) -> str | None:
     return None
 
 
-def check_choices(argv: list[str]) -> str | None:
-    """One sentence when a config group on the command line (``env=hoper``, ``--multirun
-    loss=mse,smsee``) names none of its configs: the closest one, and the group's choices. Hydra
-    would print its own list, with the groups' private bases (``_mujoco``) among the choices."""
+def choices() -> dict[str, list[str]]:
+    """Each config group of config.yaml's defaults and its configs, without the private bases
+    (``_mujoco``, ``_offpolicy``) that other configs build on."""
     from omegaconf import OmegaConf
 
     defaults = OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml").defaults)
-    groups = {key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry}  # "optional paper": paper
+    groups = [key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry]  # "optional paper": paper
+    return {g: sorted(p.stem for p in (CONF / g).glob("*.yaml") if not p.stem.startswith("_")) for g in groups}
+
+
+def check_choices(argv: list[str]) -> str | None:
+    """One sentence when a config group on the command line (``env=hoper``, ``--multirun
+    loss=mse,smsee``) names none of its configs: the closest one, and the group's choices. Hydra
+    would print its own list, with the private bases among the choices."""
+    options_of = choices()
     for arg in argv:
         key, _, value = arg.lstrip("+").partition("=")
-        if key not in groups or not value or any(c in value for c in "()[]{}$*"):
+        if key not in options_of or not value or any(c in value for c in "()[]{}$*"):
             continue  # not a group, or a sweep function (glob(*), choice(...)) or interpolation
-        options = sorted(p.stem for p in (CONF / key).glob("*.yaml") if not p.stem.startswith("_"))
+        options = options_of[key]
         for choice in value.split(","):
             if choice not in options:
                 close = difflib.get_close_matches(choice, options, n=1)
@@ -86,10 +93,22 @@ def check_choices(argv: list[str]) -> str | None:
     return None
 
 
+def print_choices() -> None:
+    """``--help``'s first part (Hydra's template in config.yaml prints the config after it)."""
+    print("python -m asymq [GROUP=CHOICE ...] [KEY=VALUE ...]    (--multirun: a sweep; README.md, docs/reference.md)\n")
+    print("== Choices (GROUP=CHOICE) ==")
+    for group, options in choices().items():
+        if group != "paper":  # chosen by algo, loss and env, not on the command line
+            print(f"{group}: {', '.join(options)}")
+    print("(paper: the paper's settings for the chosen algo, loss and env, conf/paper/, picked by itself)\n")
+
+
 if __name__ == "__main__":
     # Each run owns its W&B service. One inherited through WANDB_SERVICE (from a parent process that
     # used wandb) outlives a killed run and keeps its run id "in use", so the resume could not rejoin it.
     os.environ.pop("WANDB_SERVICE", None)
+    if "--help" in sys.argv[1:] or "-h" in sys.argv[1:]:
+        print_choices()
     problem = check_choices(sys.argv[1:]) or check_output_dirs(sys.argv[1:])
     if problem:
         print(f"error: {problem}", file=sys.stderr)

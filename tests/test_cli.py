@@ -52,6 +52,19 @@ def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
     assert not made and "steps/s" not in out.stderr
 
 
+def test_help_lists_each_groups_choices_without_the_private_bases_then_the_config(tmp_path):
+    out = cli("algo=td3", "--help", cwd=tmp_path, timeout=60)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert "algo: avg, ddpg, double_dqn, dqn, redq, sac_d, sac_s, td3" in lines
+    assert "loss: l1, l2, mse, smse, smse_star" in lines
+    assert "launcher: basic, packed, packed_slurm, slurm, submitit_local" in lines
+    assert "_mujoco" not in out.stdout and "_offpolicy" not in out.stdout
+    config = out.stdout.split("== The config of this command")[1]
+    assert "name: td3" in config and "policy_noise: 0.2" in config  # the config the overrides compose
+    assert not list(tmp_path.iterdir())  # help trains nothing and writes nothing
+
+
 def test_headline_command_starts_with_the_paper_settings_and_a_progress_bar(tmp_path):
     """``python -m asymq`` with no arguments: DDPG + SMSE (T=3, Table 2) on Hopper-v4 for 1M steps,
     showing a progress bar on a terminal; stopped once it has made progress."""

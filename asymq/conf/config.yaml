@@ -72,4 +72,8 @@ hydra:
         # what does not name a run (asymq/config.py NOT_EXPERIMENT, "dirname"; tests/test_config.py checks)
         exclude_keys: [device, threads, wandb.mode, wandb.project, wandb.entity, eval_video_every, sweep, campaign, debug,
                        launcher]
+  help:                   # --help: asymq/__main__.py prints the groups' choices first
+    template: |-
+      == The config of this command (set any key with KEY=VALUE) ==
+      $CONFIG
   output_subdir: null     # asymq writes .hydra/ itself, after checking it overwrites nothing
