@@ -93,6 +93,46 @@ def check_choices(argv: list[str]) -> str | None:
     return None
 
 
+def check_keys(argv: list[str]) -> str | None:
+    """One sentence when a ``key=value`` on the command line sets a key the config does not have
+    (``totl_steps=5``, ``algo.hiden=[64]``): the closest key, or the keys beside it. Hydra would say
+    "Key 'hiden' is not in struct" and suggest ``+algo.hiden``, which adds a key nothing reads."""
+    from hydra import compose, initialize_config_module
+    from omegaconf import DictConfig as Node, OmegaConf
+
+    options_of = choices()
+    picks, keys = [], []
+    for arg in argv:
+        key, eq, value = arg.partition("=")
+        if not eq or arg.startswith("-") or key.startswith(("hydra", "~")) or any(c in key for c in "/@"):
+            continue
+        if key.lstrip("+") in options_of:
+            picks.append(f"{key}={value.split(',')[0]}")  # the config of a sweep's first choice
+        elif key.startswith("+"):
+            picks += [] if "," in value else [arg]
+        else:
+            keys.append(key)
+    if not keys:
+        return None
+    try:
+        with initialize_config_module("asymq.conf", version_base="1.3"):
+            cfg = compose("config", overrides=picks)
+    except Exception:  # noqa: BLE001 - any other problem: Hydra reports it as it composes
+        return None
+    for key in keys:
+        parent, _, name = key.rpartition(".")
+        node = OmegaConf.select(cfg, parent) if parent else cfg
+        if not isinstance(node, Node) or name in node:
+            continue
+        siblings = [k for k in node if k not in ("_target_", "name")]
+        close = difflib.get_close_matches(name, siblings, n=1)
+        where = f"{parent}={cfg[parent].name}" if parent in options_of and "name" in node else parent or "the config"
+        hint = f"did you mean {parent + '.' if parent else ''}{close[0]}?" if close else f"its keys: {', '.join(siblings)}"
+        return (f"{key} is not a key of {where} ({hint}); correct its name (python -m asymq --help prints "
+                f"the whole config).")
+    return None
+
+
 def print_choices() -> None:
     """``--help``'s first part (Hydra's template in config.yaml prints the config after it)."""
     print("python -m asymq [GROUP=CHOICE ...] [KEY=VALUE ...]    (--multirun: a sweep; README.md, docs/reference.md)\n")
@@ -109,7 +149,7 @@ if __name__ == "__main__":
     os.environ.pop("WANDB_SERVICE", None)
     if "--help" in sys.argv[1:] or "-h" in sys.argv[1:]:
         print_choices()
-    problem = check_choices(sys.argv[1:]) or check_output_dirs(sys.argv[1:])
+    problem = check_choices(sys.argv[1:]) or check_keys(sys.argv[1:]) or check_output_dirs(sys.argv[1:])
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

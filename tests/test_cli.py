@@ -38,7 +38,10 @@ from conftest import SHORT, SMALL_NETS, cli, summary, wandb_records
     (["env=hoper"], "env=hoper names no env config (did you mean env=hopper?); choose from ant,"),
     (["--multirun", "loss=mse,smsee"], "loss=smsee names no loss config (did you mean loss=smse?)"),
     (["env=_mujoco"], "env=_mujoco names no env config; choose from"),  # a private base is no choice
-    (["loss.tau=1"], "Key 'tau' is not in struct"),
+    (["loss.tau=1"], "loss.tau is not a key of loss=smse (its keys: T, clip)"),
+    (["totl_steps=5"], "totl_steps is not a key of the config (did you mean total_steps?)"),
+    (["algo=td3", "algo.policy_nois=0.1"], "algo.policy_nois is not a key of algo=td3 (did you mean algo.policy_noise?)"),
+    (["--multirun", "seed=1,2", "bias.point=3"], "bias.point is not a key of bias (did you mean bias.points?)"),
 ])
 def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
     if "device=cuda" in overrides and __import__("torch").cuda.is_available():
