@@ -8,10 +8,11 @@ import sys
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
+
+from asymq.config import CONF_DIR, compose, options
 
 log = logging.getLogger("asymq")
-CONF = Path(__file__).parent / "conf"
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
@@ -65,48 +66,52 @@ def check_output_dirs(argv: list[str]) -> str | None:
     return None
 
 
-def choices() -> dict[str, list[str]]:
-    """Each config group of config.yaml's defaults and its configs, without the private bases
-    (``_mujoco``, ``_offpolicy``) that other configs build on."""
-    from omegaconf import OmegaConf
+def groups() -> list[str]:
+    """The config groups config.yaml's defaults list picks from (its "optional paper" is paper)."""
+    defaults = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "config.yaml").defaults)
+    return [key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry]
 
-    defaults = OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml").defaults)
-    groups = [key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry]  # "optional paper": paper
-    return {g: sorted(p.stem for p in (CONF / g).glob("*.yaml") if not p.stem.startswith("_")) for g in groups}
+
+# Flags that take configs from elsewhere than asymq/conf: Hydra alone can judge their choices and keys.
+OTHER_CONFIGS = ("--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn", "hydra.searchpath")
 
 
 def check_choices(argv: list[str]) -> str | None:
     """One sentence when a config group on the command line (``env=hoper``, ``--multirun
     loss=mse,smsee``) names none of its configs: the closest one, and the group's choices. Hydra
-    would print its own list, with the private bases among the choices."""
-    options_of = choices()
+    would print its own list, with the bases (``_mujoco``) among the choices."""
+    if any(arg.partition("=")[0] in OTHER_CONFIGS for arg in argv):
+        return None
     for arg in argv:
         key, _, value = arg.lstrip("+").partition("=")
-        if key not in options_of or not value or any(c in value for c in "()[]{}$*"):
+        if key not in groups() or not value or any(c in value for c in "()[]{}$*"):
             continue  # not a group, or a sweep function (glob(*), choice(...)) or interpolation
-        options = options_of[key]
-        for choice in value.split(","):
-            if choice not in options:
-                close = difflib.get_close_matches(choice, options, n=1)
-                hint = f" (did you mean {key}={close[0]}?)" if close else ""
-                return f"{key}={choice} names no {key} config{hint}; choose from {', '.join(options)}."
+        for choice in (c.strip().strip("'\"") for c in value.split(",")):
+            if choice in options(key):
+                continue
+            if choice == "null":
+                return f"{key}=null names no {key} config; leave {key} out (or write ~{key}) for none."
+            close = difflib.get_close_matches(choice, options(key), n=1)
+            hint = f" (did you mean {key}={close[0]}?)" if close else ""
+            return f"{key}={choice} names no {key} config{hint}; choose from {', '.join(options(key))}."
     return None
 
 
 def check_keys(argv: list[str]) -> str | None:
     """One sentence when a ``key=value`` on the command line sets a key the config does not have
-    (``totl_steps=5``, ``algo.hiden=[64]``): the closest key, or the keys beside it. Hydra would say
-    "Key 'hiden' is not in struct" and suggest ``+algo.hiden``, which adds a key nothing reads."""
-    from hydra import compose, initialize_config_module
-    from omegaconf import DictConfig as Node, OmegaConf
-
-    options_of = choices()
+    (``totl_steps=5``, ``algo.hiden=[64]``, ``bais.points=2``): the closest key, or the keys beside
+    it. Hydra would say "Key 'hiden' is not in struct" and suggest ``+algo.hiden``, which adds a key
+    nothing reads."""
     picks, keys = [], []
     for arg in argv:
         key, eq, value = arg.partition("=")
+        if key in OTHER_CONFIGS:
+            return None
         if not eq or arg.startswith("-") or key.startswith(("hydra", "~")) or any(c in key for c in "/@"):
             continue
-        if key.lstrip("+") in options_of:
+        if key.lstrip("+") in ("sweep", "campaign"):
+            return None  # a preset's sweep picks algo, loss and env per job: one composition cannot tell
+        if key.lstrip("+") in groups():
             picks.append(f"{key}={value.split(',')[0]}")  # the config of a sweep's first choice
         elif key.startswith("+"):
             picks += [] if "," in value else [arg]
@@ -115,31 +120,47 @@ def check_keys(argv: list[str]) -> str | None:
     if not keys:
         return None
     try:
-        with initialize_config_module("asymq.conf", version_base="1.3"):
-            cfg = compose("config", overrides=picks)
+        cfg = compose(picks)
     except Exception:  # noqa: BLE001 - any other problem: Hydra reports it as it composes
         return None
     for key in keys:
-        parent, _, name = key.rpartition(".")
-        node = OmegaConf.select(cfg, parent) if parent else cfg
-        if not isinstance(node, Node) or name in node:
-            continue
-        siblings = [k for k in node if k not in ("_target_", "name")]
-        close = difflib.get_close_matches(name, siblings, n=1)
-        where = f"{parent}={cfg[parent].name}" if parent in options_of and "name" in node else parent or "the config"
-        hint = f"did you mean {parent + '.' if parent else ''}{close[0]}?" if close else f"its keys: {', '.join(siblings)}"
-        return (f"{key} is not a key of {where} ({hint}); correct its name (python -m asymq --help prints "
-                f"the whole config).")
+        node, parts = cfg, key.split(".")
+        for i, part in enumerate(parts):
+            if not isinstance(node, DictConfig):
+                break  # below a list or a value: Hydra judges it
+            if part not in node:
+                return missing_key(node, parts[:i], part, key)
+            try:
+                node = node[part]
+            except Exception:  # noqa: BLE001 - an interpolation that resolves only in a run
+                break
     return None
+
+
+def missing_key(node: DictConfig, parents: list[str], name: str, key: str) -> str:
+    """The sentence for ``name``, which ``node`` (at ``parents``) lacks, where ``key`` was set."""
+    from asymq.envs import OPTIONAL_KEYS
+
+    parent = ".".join(parents)
+    full = ".".join([*parents, name])
+    where = f"{parent}={node.name}" if parent in groups() and "name" in node else parent or "the config"
+    if parents == ["env"] and name in OPTIONAL_KEYS:
+        return f"{full} is an optional key that {where} does not set; add it with +{key}=VALUE."
+    siblings = [k for k in node if k not in ("_target_", "name")]
+    if not siblings:
+        return f"{where} has no keys; remove {key}."
+    close = difflib.get_close_matches(name, siblings, n=1)
+    hint = f"did you mean {parent + '.' if parent else ''}{close[0]}?" if close else f"its keys: {', '.join(siblings)}"
+    return f"{full} is not a key of {where} ({hint}); correct its name (python -m asymq --help prints the config)."
 
 
 def print_choices() -> None:
     """``--help``'s first part (Hydra's template in config.yaml prints the config after it)."""
     print("python -m asymq [GROUP=CHOICE ...] [KEY=VALUE ...]    (--multirun: a sweep; README.md, docs/reference.md)\n")
     print("== Choices (GROUP=CHOICE) ==")
-    for group, options in choices().items():
+    for group in groups():
         if group != "paper":  # chosen by algo, loss and env, not on the command line
-            print(f"{group}: {', '.join(options)}")
+            print(f"{group}: {', '.join(options(group))}")
     print("(paper: the paper's settings for the chosen algo, loss and env, conf/paper/, picked by itself)\n")
 
 

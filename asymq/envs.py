@@ -50,6 +50,12 @@ def _register(family: str) -> None:
         gym.register_envs(ale_py)
 
 
+# Keys an env config may add to its family's base, on the command line as +env.KEY=VALUE
+# (docs/reference.md, environments): a TimeLimit, DQN's evaluation ε, REDQ's entropy target, and
+# keyword arguments for gymnasium.make.
+OPTIONAL_KEYS = ("max_episode_steps", "eval_epsilon", "mbpo_target_entropy", "kwargs")
+
+
 def check(env_cfg: DictConfig) -> None:
     """Fail fast, before anything is built, when the gymnasium id does not exist."""
     if env_cfg.family not in FAMILIES:

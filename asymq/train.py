@@ -168,7 +168,10 @@ def declared_types(cls: type) -> dict[str, object]:
         for klass in reversed(cls.__mro__):
             fn = vars(klass).get(method)
             if fn is not None and not klass.__module__.startswith(("torch", "builtins")):
-                hints.update(typing.get_type_hints(getattr(fn, "__func__", fn)))
+                try:
+                    hints.update(typing.get_type_hints(getattr(fn, "__func__", fn)))
+                except NameError:  # a type imported only for type checkers: those settings go unchecked
+                    pass
     return hints
 
 
@@ -178,8 +181,10 @@ def fits(value: object, hint: object) -> bool:
         return isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
     if hint is int:
         return isinstance(value, int) and not isinstance(value, bool)
-    if hint in (bool, str, type(None)):
+    if hint in (bool, type(None)):
         return isinstance(value, hint)
+    if hint is str:
+        return True  # a string setting's check names the values it takes
     if typing.get_origin(hint) in (typing.Union, types.UnionType):
         return any(fits(value, h) for h in typing.get_args(hint))
     if typing.get_origin(hint) is list:
@@ -197,17 +202,24 @@ def described(hint: object) -> str:
             type(None): "null"}.get(hint, str(hint))
 
 
+def shown(value: object) -> str:
+    """A config value as the command line spells it (true, null)."""
+    return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
+
+
 def check_params(group: str, name: str, params: dict, cls: type, also: tuple[str, ...] = ()) -> None:
-    """Every ``group.key`` must be a setting of ``cls`` (or in ``also``), of the type it is annotated
-    with (a number where the code compares numbers: ``algo.lr=abc`` is one sentence, not a TypeError)."""
-    accepted, types_of = settings_of(cls) + list(also), declared_types(cls)
+    """Every ``group.key`` must be a setting of ``cls`` (or in ``also``): a loss parameter a number or
+    null, any other setting of the type its class annotates (``algo.lr=abc`` is one sentence, not a
+    TypeError, and ``algo.gamma=true`` is no number)."""
+    accepted = settings_of(cls) + list(also)
+    types_of = {key: float | None for key in params} if group == "loss" else declared_types(cls)
     for key, value in params.items():
         if key not in accepted and key != "name":
             have = f"its settings: {', '.join(accepted)}" if accepted else "it has no settings"
             raise ConfigError(f"{group}.{key} is not a setting of {group}={name} ({have}); "
                               f"remove it or correct its name.")
         if key in types_of and not fits(value, types_of[key]):
-            raise ConfigError(f"{group}.{key} must be {described(types_of[key])} (got {value}).")
+            raise ConfigError(f"{group}.{key} must be {described(types_of[key])} (got {shown(value)}).")
 
 
 def validate(cfg: DictConfig) -> None:

@@ -42,6 +42,11 @@ from conftest import SHORT, SMALL_NETS, cli, summary, wandb_records
     (["totl_steps=5"], "totl_steps is not a key of the config (did you mean total_steps?)"),
     (["algo=td3", "algo.policy_nois=0.1"], "algo.policy_nois is not a key of algo=td3 (did you mean algo.policy_noise?)"),
     (["--multirun", "seed=1,2", "bias.point=3"], "bias.point is not a key of bias (did you mean bias.points?)"),
+    (["bais.points=3"], "bais is not a key of the config (did you mean bias?); correct its name"),
+    (["loss=mse", "loss.T=5"], "loss=mse has no keys; remove loss.T."),
+    (["env.max_episode_steps=100"], "env.max_episode_steps is an optional key that env=hopper does not set; "
+                                    "add it with +env.max_episode_steps=VALUE."),
+    (["sweep=null"], "sweep=null names no sweep config; leave sweep out (or write ~sweep) for none."),
 ])
 def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
     if "device=cuda" in overrides and __import__("torch").cuda.is_available():

@@ -105,17 +105,24 @@ def test_td3_and_sac_d_are_their_parents_plus_knobs():
     (["loss=smse_star", "loss.every=0"], "loss.every"),
     # a value of the wrong type is named before any comparison could raise a TypeError
     (["algo.lr=abc"], r"algo.lr must be a number \(got abc\)"),
-    (["algo.gamma=true"], r"algo.gamma must be a number \(got True\)"),  # a bool passes 0 <= True <= 1
+    (["algo.gamma=true"], r"algo.gamma must be a number \(got true\)"),  # a bool passes 0 <= True <= 1
     (["algo.utd=abc"], "algo.utd must be a number"),
     (["algo=td3", "algo.policy_noise=x"], "algo.policy_noise must be a number"),
     (["algo=sac_s", "algo.autotune=maybe"], "algo.autotune must be true or false"),
     (["algo.hidden=[64,abc]"], "algo.hidden must be a list of whole numbers"),
     (["algo=dqn", "env=cartpole", "algo.target_every=1.5"], "algo.target_every must be a whole number"),
     (["loss.clip=abc"], "loss.clip must be a number or null"),
+    (["algo.target=null"], "algo.target must be one of min, mean"),  # a string setting: its check names the values
 ])
 def test_validation_names_the_fix(overrides, words):
     with pytest.raises(ConfigError, match=words):
         validate(compose(overrides))
+
+
+@pytest.mark.parametrize("overrides", [["loss.T=null"], ["loss.clip=null"], ["algo.lr=1e-3"], ["loss.T=-5"],
+                                       ["algo=sac_s", "algo.target_entropy=-2"], ["algo=sac_s", "algo.autotune=false"]])
+def test_validation_takes_every_documented_spelling(overrides):
+    validate(compose(overrides))  # loss.T=null is T = ∞ (conf/loss/smse.yaml)
 
 
 def test_run_dir_names_leave_out_what_the_one_table_says():

@@ -153,8 +153,8 @@ def test_a_checkpoint_of_another_layout_is_refused_in_one_sentence(stopped, tmp_
 
 
 @pytest.mark.parametrize("override, words", [
-    ("loss.T=nan", "loss.T must be a number (got nan)"),
-    ("loss.T=abc", "loss.T must be a number (got abc)"),
+    ("loss.T=nan", "loss.T must be a number or null (got nan)"),
+    ("loss.T=abc", "loss.T must be a number or null (got abc)"),
     ("total_steps=abc", "total_steps must be a whole number >= 1 (got abc)"),
     ("seed=-1", "seed must be a whole number >= 0 (got -1)"),
     ("seed=1.5", "seed must be a whole number >= 0 (got 1.5)"),
