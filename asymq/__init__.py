@@ -31,9 +31,13 @@ def train_from(overrides: list[str] = (), run_dir=None) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import open_dict, read_write
 
-    from asymq.train import train
+    from asymq.overrides import problem
+    from asymq.train import ConfigError, train
 
     overrides = list(overrides)
+    sentence = problem(overrides)  # the CLI's checks: one sentence where Hydra would print its own
+    if sentence:
+        raise ConfigError(sentence)
     with initialize_config_module("asymq.conf", version_base="1.3", job_name="asymq"):
         cfg = compose("config", overrides=overrides, return_hydra_config=True)
     run_dir = Path(cfg.hydra.run.dir if run_dir is None else run_dir).absolute()

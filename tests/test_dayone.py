@@ -16,7 +16,7 @@ import pytest
 import torch
 
 from asymq import checkpoint
-from asymq.__main__ import check_output_dirs
+from asymq.overrides import check_output_dirs
 from conftest import SMALL_NETS, cli, summary
 
 RUN = ["env=pendulum", "algo=ddpg", SMALL_NETS, "loss=smse", "algo.learning_starts=300", "eval_every=500", "eval_episodes=1",

@@ -169,6 +169,17 @@ def test_train_from_resolves_hydra_interpolations(tmp_path):
         asymq.train_from(["env=pendulum", "+note=${hydra:runtime.output_dir}", *TINY], run_dir=tmp_path / "h")
 
 
+@pytest.mark.parametrize("overrides, sentence", [
+    (["env=hoper"], "env=hoper names no env config (did you mean env=hopper?)"),
+    (["totl_steps=5"], "totl_steps is not a key of the config (did you mean total_steps?)"),
+    (["loss=mse", "loss.T=5"], "loss=mse has no keys; remove loss.T."),
+])
+def test_train_from_refuses_bad_overrides_as_the_cli_does(tmp_path, overrides, sentence):
+    with pytest.raises(ConfigError, match=re.escape(sentence)):
+        asymq.train_from(overrides, run_dir=tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
 def test_a_packed_member_plays_like_its_lone_run(tmp_path):
     cfgs = [compose(["env=pendulum", "algo=ddpg", "loss=smse", f"seed={s}", *TINY]) for s in (1, 2)]
     train(cfgs, [tmp_path / "m1", tmp_path / "m2"])
