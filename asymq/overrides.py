@@ -4,6 +4,7 @@ output directory that cannot be written, is one sentence naming the fix (``pytho
 from __future__ import annotations
 
 import difflib
+import functools
 import os
 from pathlib import Path
 
@@ -36,10 +37,12 @@ def check_output_dirs(argv: list[str]) -> str | None:
     return None
 
 
-def groups() -> list[str]:
-    """The config groups config.yaml's defaults list picks from (its "optional paper" is paper)."""
+@functools.cache
+def groups() -> tuple[str, ...]:
+    """The config groups config.yaml's defaults list picks from (its "optional paper" is paper),
+    read once: every check asks it for every argument."""
     defaults = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "config.yaml").defaults)
-    return [key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry]
+    return tuple(key.split()[-1] for entry in defaults if isinstance(entry, dict) for key in entry)
 
 
 # Flags that take configs from elsewhere than asymq/conf: Hydra alone can judge their choices and keys.
