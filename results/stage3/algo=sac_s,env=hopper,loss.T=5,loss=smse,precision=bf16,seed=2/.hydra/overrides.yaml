@@ -1,0 +1,7 @@
+- env=hopper
+- seed=2
+- precision=bf16
+- algo=sac_s
+- loss=smse
+- loss.T=5
+- campaign=stage3

@@ -1,0 +1,6 @@
+- env=hopper
+- seed=2
+- precision=bf16
+- algo=sac_s
+- loss=mse
+- campaign=stage3
