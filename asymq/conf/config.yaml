@@ -42,7 +42,8 @@ precision: fp32           # fp32 | bf16. bf16: every matmul and convolution runs
                           # near 1, the size of a TD error. fp32 on CUDA lets matmuls use TF32
                           # (torch.set_float32_matmul_precision("high")); on CPU, fp32 is IEEE fp32 with
                           # denormals flushed to zero. docs/benchmarks.md#precision: the parity result.
-threads: 1                # torch intra-op threads on CPU (2 threads on 256-wide GEMMs is slower here)
+threads: 1                # torch intra-op threads on CPU: 1 suits sweeps (one process per core); a lone run
+                          # on an idle machine is faster with threads=2 (docs/benchmarks.md#threads)
 
 bias:                     # estimation bias Q_pred − Q_true during training (paper Algorithm 2, Fig 3; asymq/bias.py)
   points: 0               # measurements, evenly spaced over training; the paper (and sweep=fig3_bias) uses 20.
