@@ -8,6 +8,7 @@ own ``checkpoint.pt``; a population is resumed by stacking its members' files ag
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -76,10 +77,14 @@ def _read(path: Path) -> tuple[dict | None, str]:
     """A checkpoint and "" — or None and why it cannot be used."""
     if not path.exists():
         return None, "missing"
-    try:
-        state = load(path)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for damaged files
-        return None, "an empty file" if path.stat().st_size == 0 else f"damaged or cut short: {type(err).__name__}"
+    with warnings.catch_warnings(record=True) as said:  # a damaged file can make torch warn as well as fail
+        warnings.simplefilter("always")
+        try:
+            state = load(path)
+        except Exception as err:  # noqa: BLE001 - torch raises many types for damaged files
+            return None, "an empty file" if path.stat().st_size == 0 else f"damaged or cut short: {type(err).__name__}"
+    for w in said:  # the file loaded: what torch said about it still reaches the user
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     if not isinstance(state, dict) or "step" not in state:
         return None, "not an asymq checkpoint"
     if state.get("version", 1) not in VERSIONS:

@@ -89,10 +89,16 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
     cfg.device = device
     dev = resolve_device(device)
     seed = int(cfg.seed) if seed is None else int(seed)
+    with warnings.catch_warnings():  # a damaged file can make torch warn as well as fail
+        warnings.simplefilter("ignore")
+        try:
+            state = torch.load(model, map_location="cpu", weights_only=True)
+        except Exception as err:  # noqa: BLE001 - torch raises many types for damaged files
+            raise ConfigError(f"{model} cannot be read (damaged or cut short: {type(err).__name__}); rerun the "
+                              f"training command with a fresh hydra.run.dir to train the model again.") from None
     try:
         spec = envs.spec_of(cfg.env)
         agent = make_agent(cfg, spec, build_loss([cfg.loss]), [seed], dev)
-        state = torch.load(model, map_location="cpu", weights_only=True)
         missing, unexpected = agent.load_state_dict(state, strict=False)
     except (TypeError, KeyError, RuntimeError, ValueError, AttributeError) as err:
         raise ConfigError(f"{model} does not fit the agent its .hydra/config.yaml builds ({type(err).__name__}: "

@@ -131,10 +131,14 @@ def test_a_corrupt_checkpoint_falls_back_to_the_previous_one(stopped, tmp_path, 
     assert list(pd.read_csv(run / "eval.csv").step) == list(range(500, 2001, 500))
 
 
-def test_when_no_checkpoint_loads_one_sentence_names_the_file_and_nothing_is_touched(stopped, tmp_path):
+@pytest.mark.parametrize("previous", [
+    os.urandom(500),
+    b"\x80\xc0" + bytes(498),  # a pickle header of protocol 192: torch warns about it before failing
+], ids=["random bytes", "bytes torch warns about"])
+def test_when_no_checkpoint_loads_one_sentence_names_the_file_and_nothing_is_touched(stopped, tmp_path, previous):
     run = copy_of(stopped[0], tmp_path)
     (run / checkpoint.FILE).write_bytes(b"")
-    (run / checkpoint.PREVIOUS).write_bytes(os.urandom(500))
+    (run / checkpoint.PREVIOUS).write_bytes(previous)
     before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file() and p.name != "__main__.log"}
     out = resume(run, tmp_path)
     assert out.returncode == 2 and "Traceback" not in out.stderr

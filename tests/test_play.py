@@ -194,14 +194,18 @@ def test_a_packed_member_plays_like_its_lone_run(tmp_path):
 
 @pytest.mark.parametrize("case, words", [
     ("missing", "no run directory at"), ("not_a_run", "not an asymq run directory"),
-    ("no_model", "has no model.pt"), ("unknown_key", "unknown key speed; the keys are episodes"),
+    ("no_model", "has no model.pt"), ("damaged_model", "model.pt cannot be read (damaged or cut short"),
+    ("unknown_key", "unknown key speed; the keys are episodes"),
     ("zero_episodes", "episodes must be a whole number >= 1"), ("bad_video", "video must be true or false"),
     ("keys_first", "the run directory comes first"), ("sweep_dir", "pass one of the run directories inside it")])
 def test_bad_input_is_one_sentence_and_exit_2(runs, tmp_path, capsys, case, words):
     run = runs["ddpg"]
     if case == "no_model":
         shutil.copytree(run, tmp_path / "copy", ignore=shutil.ignore_patterns("model.pt", "videos", "wandb"))
-    argv = {"missing": [tmp_path / "nope"], "not_a_run": [tmp_path], "no_model": [tmp_path / "copy"],
+    if case == "damaged_model":
+        shutil.copytree(run, tmp_path / "copy", ignore=shutil.ignore_patterns("videos", "wandb"))
+        (tmp_path / "copy" / "model.pt").write_bytes(b"\x80\xc0" + bytes(498))  # torch warns, then fails
+    argv = {"missing": [tmp_path / "nope"], "not_a_run": [tmp_path], "no_model": [tmp_path / "copy"], "damaged_model": [tmp_path / "copy"],
             "unknown_key": [run, "speed=2"], "zero_episodes": [run, "episodes=0"], "bad_video": [run, "video=maybe"],
             "keys_first": ["episodes=3", run], "sweep_dir": [run.parent]}[case]
     assert main([str(a) for a in argv]) == 2
