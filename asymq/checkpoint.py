@@ -60,6 +60,19 @@ def load(path: Path) -> dict:
     return torch.load(path, map_location="cpu", weights_only=True)
 
 
+def try_load(path: Path) -> tuple[Any, str]:
+    """What a torch file written by asymq holds and "" — or None and why it cannot be read."""
+    with warnings.catch_warnings(record=True) as said:  # a damaged file can make torch warn as well as fail
+        warnings.simplefilter("always")
+        try:
+            state = load(path)
+        except Exception as err:  # noqa: BLE001 - torch raises many types for damaged files
+            return None, "an empty file" if path.stat().st_size == 0 else f"damaged or cut short: {type(err).__name__}"
+    for w in said:  # the file loaded: what torch said about it still reaches the user
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return state, ""
+
+
 def exists(run_dir: Path) -> bool:
     return (run_dir / FILE).exists() or (run_dir / PREVIOUS).exists()
 
@@ -77,14 +90,9 @@ def _read(path: Path) -> tuple[dict | None, str]:
     """A checkpoint and "" — or None and why it cannot be used."""
     if not path.exists():
         return None, "missing"
-    with warnings.catch_warnings(record=True) as said:  # a damaged file can make torch warn as well as fail
-        warnings.simplefilter("always")
-        try:
-            state = load(path)
-        except Exception as err:  # noqa: BLE001 - torch raises many types for damaged files
-            return None, "an empty file" if path.stat().st_size == 0 else f"damaged or cut short: {type(err).__name__}"
-    for w in said:  # the file loaded: what torch said about it still reaches the user
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    state, why = try_load(path)
+    if why:
+        return None, why
     if not isinstance(state, dict) or "step" not in state:
         return None, "not an asymq checkpoint"
     if state.get("version", 1) not in VERSIONS:

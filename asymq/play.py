@@ -48,7 +48,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
-from asymq import envs, seeding  # noqa: E402
+from asymq import checkpoint, envs, seeding  # noqa: E402
 from asymq import evaluation  # noqa: E402
 from asymq.agents.base import as_input, env_actions  # noqa: E402
 from asymq.recorder import read_summary, wandb_run_id  # noqa: E402
@@ -89,13 +89,10 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
     cfg.device = device
     dev = resolve_device(device)
     seed = int(cfg.seed) if seed is None else int(seed)
-    with warnings.catch_warnings():  # a damaged file can make torch warn as well as fail
-        warnings.simplefilter("ignore")
-        try:
-            state = torch.load(model, map_location="cpu", weights_only=True)
-        except Exception as err:  # noqa: BLE001 - torch raises many types for damaged files
-            raise ConfigError(f"{model} cannot be read (damaged or cut short: {type(err).__name__}); rerun the "
-                              f"training command with a fresh hydra.run.dir to train the model again.") from None
+    state, why = checkpoint.try_load(model)
+    if why:
+        raise ConfigError(f"{model} cannot be read ({why}); rerun the training command with a fresh "
+                          f"hydra.run.dir to train the model again.")
     try:
         spec = envs.spec_of(cfg.env)
         agent = make_agent(cfg, spec, build_loss([cfg.loss]), [seed], dev)

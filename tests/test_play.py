@@ -205,7 +205,8 @@ def test_bad_input_is_one_sentence_and_exit_2(runs, tmp_path, capsys, case, word
     if case == "damaged_model":
         shutil.copytree(run, tmp_path / "copy", ignore=shutil.ignore_patterns("videos", "wandb"))
         (tmp_path / "copy" / "model.pt").write_bytes(b"\x80\xc0" + bytes(498))  # torch warns, then fails
-    argv = {"missing": [tmp_path / "nope"], "not_a_run": [tmp_path], "no_model": [tmp_path / "copy"], "damaged_model": [tmp_path / "copy"],
+    argv = {"missing": [tmp_path / "nope"], "not_a_run": [tmp_path], "no_model": [tmp_path / "copy"],
+            "damaged_model": [tmp_path / "copy"],
             "unknown_key": [run, "speed=2"], "zero_episodes": [run, "episodes=0"], "bad_video": [run, "video=maybe"],
             "keys_first": ["episodes=3", run], "sweep_dir": [run.parent]}[case]
     assert main([str(a) for a in argv]) == 2
