@@ -1,0 +1,8 @@
+- env=hopper
+- seed=5
+- precision=bf16
+- algo=td3
+- loss=smse
+- loss.T=3
+- campaign=stage3
+- threads=1
