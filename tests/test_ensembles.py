@@ -141,8 +141,8 @@ def test_flops_in_summary_give_table5s_ratio(tmp_path):
 def test_redq_learns_pendulum(tmp_run):
     """REDQ (N=10, M=2, G=5, 64-64 networks to keep the test short) passes −400 on Pendulum-v1
     within 3000 steps (1000 of them random): its best evaluation (every 500 steps, 5 episodes).
-    On the AMD EPYC VM seeds 1-3 reached −171, −124 and −225 (G=10 took twice the time, for −166
-    on seed 1)."""
+    On the AMD EPYC VM seeds 1-3 reached −171, −124 and −225; G=10 reached −166 on seed 1 for 1.75×
+    the CPU time (145 s against 83 s)."""
     cfg = short_cfg("algo=redq", "loss=mse", "total_steps=3000", "algo.learning_starts=1000", "algo.utd=5",
                     "eval_every=500", "eval_episodes=5", "log_every=1000", *SMALL)
     train([cfg], [tmp_run])
