@@ -74,7 +74,7 @@ def episode_buffer(episodes, capacity=100, frame_stack=1):
     """One stream; observations [episode, t]; rewards 2^t; ``episodes``: (length, 'term'|'trunc')."""
     shape = (frame_stack, 2) if frame_stack > 1 else (2,)
     buffer = ReplayBuffer(1, capacity, shape, (), CPU, act_dtype=torch.long, frame_stack=frame_stack)
-    obs = lambda ep, t: np.broadcast_to(np.array([ep, t], float), shape)[None]  # noqa: E731
+    obs = lambda ep, t: np.broadcast_to(np.array([ep, t], float), shape)[None].copy()  # noqa: E731
     buffer.start(obs(0, 0))
     for ep, (length, end) in enumerate(episodes):
         for t in range(length):
