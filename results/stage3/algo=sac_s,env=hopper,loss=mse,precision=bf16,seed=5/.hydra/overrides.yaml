@@ -1,0 +1,7 @@
+- env=hopper
+- seed=5
+- precision=bf16
+- algo=sac_s
+- loss=mse
+- campaign=stage3
+- threads=1
