@@ -1,0 +1,8 @@
+- env=hopper
+- seed=5
+- precision=bf16
+- algo=sac_s
+- loss=smse
+- loss.T=5
+- campaign=stage3
+- threads=1
