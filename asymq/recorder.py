@@ -259,10 +259,13 @@ class Recorder:
             "final_eval_return": returns[-1] if returns else None, "best_eval_return": max(returns, default=None),
             "wall_time_s": previous.get("wall_time_s", 0.0) if resume_step else 0.0,
             "resumed_from_step": resume_step or None, "error": None, "versions": versions(),
-            # one entry per start or resume: which code trained from which step, where
+            # one entry per start or resume: which code trained from which step, where; a resume also
+            # records the furthest step the previous segment's summary reached (previous_step > from_step:
+            # those steps were lost with the machine and are trained again; asymq/report/stretches.py)
             "segments": (previous.get("segments", []) if resume_step else []) + [
                 {"from_step": resume_step, "commit": source_commit(), "machine": machine(),
-                 "members": info.get("members"), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}]}
+                 "members": info.get("members"), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                 **({"previous_step": previous.get("step")} if resume_step else {})}]}
         if resume_step:
             self.summary["checkpoint_step"] = resume_step  # the checkpoint it resumed from is on disk
         if resume_step and "flops_per_env_step" in previous:
