@@ -7,10 +7,11 @@ seeds per precision, each precision one packed population, both side by side.
 The runs live outside the work tree (``--dir``, default ``~/.cache/asymq/parity``) and checkpoint
 every 50k steps: rerunning the command resumes unfinished runs and skips finished ones (the
 packed launcher's own behaviour). The analysis prints, per precision, the final evaluation
-return and the mean of the evaluations in the last 20k steps, as mean ± std over seeds, a 95%
-bootstrap CI of the difference bf16 − fp32 (seeds resampled within each arm, 10,000 draws,
-percentile), the Q and EBR each arm ends with, and the verdict of the rule the README states:
-bf16 is recommended for sweeps only if the CI covers 0 and the means are within 10%. It writes
+return and the mean of the evaluations in the last 20k steps, as mean ± std over seeds, the
+difference bf16 − fp32 with Welch's 95% interval and the 90% interval of the equivalence test, the
+Q and EBR each arm ends with, and the verdict of the results page's parity rule
+(asymq/report/stats.py): bf16 learns as fp32 when the 90% interval lies within ±10% of fp32's
+mean. It writes
 the learning curves through ``python -m asymq.report`` and copies every run's small files
 (config, train/eval CSVs, summary) into ``--out``.
 """
@@ -22,7 +23,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 LAST = 20_000  # "mean of the last 20k steps": the evaluations after total_steps - LAST
@@ -35,17 +35,8 @@ def sweep_command(args: argparse.Namespace) -> list[str]:
             "launcher=packed", f"hydra.sweep.dir={args.dir}", *args.overrides]
 
 
-def bootstrap_diff(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int = 0) -> tuple[float, float]:
-    """95% percentile CI of mean(b) − mean(a), resampling each arm's seeds with replacement."""
-    rng = np.random.default_rng(seed)
-    da = a[rng.integers(len(a), size=(reps, len(a)))].mean(1)
-    db = b[rng.integers(len(b), size=(reps, len(b)))].mean(1)
-    lo, hi = np.percentile(db - da, [2.5, 97.5])
-    return float(lo), float(hi)
-
-
 def analyse(sweep: Path, out: Path) -> str:
-    from asymq.report.results import PARITY_WITHIN  # the rule the results page applies too
+    from asymq.report.stats import EQUIVALENCE_MARGIN, equivalence  # the results page's rule
     from asymq.report.runs import load
 
     runs = load([sweep])
@@ -68,17 +59,16 @@ def analyse(sweep: Path, out: Path) -> str:
         lines.append("not enough finished runs per precision for the comparison yet")
         return "\n".join(lines)
     lines.append("")
-    lines.append(f"| metric | fp32 | bf16 | bf16 − fp32, 95% bootstrap CI | CI covers 0 | means within 10% |")
+    lines.append(f"| metric | fp32 | bf16 | bf16 − fp32, Welch 95% | 90% interval | within ±{EQUIVALENCE_MARGIN:.0%} of fp32 |")
     lines.append("|---|---|---|---|---|---|")
     verdicts = []
     for col, name in (("final", "final return"), ("last20k", f"mean return, last {LAST // 1000}k steps")):
         a, b = arms["fp32"][col].to_numpy(float), arms["bf16"][col].to_numpy(float)
-        lo, hi = bootstrap_diff(a, b)
-        covers, close = lo <= 0 <= hi, abs(b.mean() - a.mean()) <= PARITY_WITHIN * abs(a.mean())
-        verdicts.append(covers and close)
+        e = equivalence(a, b, EQUIVALENCE_MARGIN * abs(a.mean()))
+        verdicts.append(e.equivalent)
         lines.append(f"| {name} | {a.mean():.0f} ± {a.std(ddof=1):.0f} | {b.mean():.0f} ± {b.std(ddof=1):.0f} | "
-                     f"{b.mean() - a.mean():+.0f} [{lo:+.0f}, {hi:+.0f}] | {'yes' if covers else 'no'} | "
-                     f"{'yes' if close else 'no'} |")
+                     f"{e.at95.diff:+.0f} [{e.at95.lo:+.0f}, {e.at95.hi:+.0f}] | [{e.at90.lo:+.0f}, {e.at90.hi:+.0f}] | "
+                     f"{'yes' if e.equivalent else 'no'} |")
     for col in ("q_mean", "ebr", "critic_loss"):
         a, b = arms["fp32"][col], arms["bf16"][col]
         lines.append(f"| {col} (last {LAST // 1000}k steps) | {a.mean():.3g} ± {a.std(ddof=1):.2g} | "
@@ -86,8 +76,8 @@ def analyse(sweep: Path, out: Path) -> str:
     failed = df[df.status != "finished"]
     lines.append("")
     lines.append(f"runs not finished: {len(failed)}" + (f" ({', '.join(failed.precision + ' seed ' + failed.seed.astype(str) + ': ' + failed.status)})" if len(failed) else ""))
-    lines.append("verdict: " + ("bf16 learns as fp32 by the README's rule (CI covers 0, means within 10%)"
-                                if all(verdicts) else "bf16 does NOT pass the README's rule; see the rows above"))
+    lines.append("verdict: " + ("bf16 learns as fp32 by the parity rule (equivalent within the margin)"
+                                if all(verdicts) else "bf16 does NOT pass the parity rule; see the rows above"))
     text = "\n".join(lines)
     out.mkdir(parents=True, exist_ok=True)
     for d in sorted(p.parent.parent for p in sweep.glob("*/.hydra/config.yaml")):

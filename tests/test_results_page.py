@@ -1,6 +1,7 @@
-"""The results page (asymq/report/results.py) from a small fixture of campaign runs: table cells
-against numbers computed by hand, the bootstrap interval, the verdicts, the per-run table, and a
-regeneration that writes the same page."""
+"""The results page (asymq/report/results.py) rebuilt from a small fixture of campaign runs: table
+cells against numbers computed by hand, Welch's interval beside the bootstrap, the verdicts (the
+equivalence test for "comparable" and bf16 parity among them), the whole-curve metrics, the lost
+stretches, the per-run table, and a regeneration that writes the same page."""
 from __future__ import annotations
 
 import json
@@ -11,7 +12,8 @@ import numpy as np
 import pytest
 
 from asymq.report.build import main as report_main
-from asymq.report.results import bootstrap_difference, verdict
+from asymq.report import stats
+from asymq.report.results import verdict
 from test_report import write_run
 
 MSE = [1500.0, 1700.0, 1900.0, 2100.0, 2300.0]      # mean 1900, std 316.23
@@ -49,14 +51,22 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
             and "| 1M |" in line}  # the final-returns table
     assert "| 5 | 1M | fp32 | 1900 ± 316 | 1900 | 1.87 ± 0.33 (×10³) | 1577 ± 819 |" in rows["ddpg+mse"]   # mean ± ddof=1 std, IQM
     assert "| 5 | 1M | fp32 | 3600 ± 224 | 3600 | 3.59 ± 0.27 (×10³) | – |" in rows["ddpg+smse(T=3)"]
-    diff, lo, hi = bootstrap_difference(np.array(MSE), np.array(SMSE))
-    assert diff == pytest.approx(1700) and 0 < lo < 1700 < hi
-    assert f"| 1700 [{lo:.0f}, {hi:.0f}] | 1900 → 3600 | 1720 | reproduced |" in text   # paper: 3590 − 1870
+    w = stats.welch(np.array(MSE), np.array(SMSE))
+    # by hand: variances of the means 20000 and 10000, se 173.21, df 7.2, t(0.975, 7.2) = 2.3514
+    assert w.diff == pytest.approx(1700) and (w.lo, w.hi) == (pytest.approx(1292.7, abs=0.1), pytest.approx(2107.3, abs=0.1))
+    b = stats.bootstrap(np.array(MSE), np.array(SMSE))
+    assert w.lo < b.lo and b.hi < w.hi  # the bootstrap is the narrower
+    assert (f"| 1700 [1293, 2107] | 1700 [{b.lo:.0f}, {b.hi:.0f}] | 1900 → 3600 | 1720 | reproduced | consistent with "
+            "the paper | 1900 of 1870 (102%); 3600 of 3590 (100%) |") in text   # paper: 3590 − 1870
     assert "| Hopper-v4 | ddpg+mse | stage1 | 1500 | 1700 | 1900 | 2100 | 2300 |" in text  # every seed's return
     assert "Stage 1 ran on a 2-core VM." in text
     assert "Final return = the last evaluation (10 episodes, deterministic policy) after" in text  # from the configs
     assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | fp32 | 10 | 10 |" in text
-    assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 93 | 463 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
+    assert "| stage1/mse_s1 | 1 | 1500 | 3.0 | 3.0 | 0.0 | 0.0 | 93 | 463 | 5 | fp32 | Xeon, 2 cores | aaaaaaaaaaaa+dirty |" in text
+    # the last evaluation 1500, the mean over all three 1483.33, the last 10% (after step 2700) the last one
+    assert "| Hopper-v4 | ddpg+smse(T=3) − ddpg+mse | 1700 [1293, 2107] | 1700 [1293, 2107] | 1700 [1293, 2107] |" in text
+    assert "For every judged comparison the three intervals lie on the same side of 0." in text
+    assert "No run lost a stretch." in text
     assert "![curves_Hopper-v4](results/figures/curves_Hopper-v4.png)" in text
     report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)])
     assert page.read_text() == text  # the bootstrap is seeded: regenerating changes nothing
@@ -144,12 +154,12 @@ def test_fewer_than_three_seeds_per_arm_give_the_difference_without_an_interval(
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     # 3300 - 1500, and (3300 + 3500) / 2 - (1500 + 1700) / 2
-    assert f"| 1800 ({words}: no interval) | {iqm} | 1720 | no verdict yet: {seeds} of 5 seeds finished |" \
+    assert f"| 1800 ({words}: no interval) | – | {iqm} | 1720 | no verdict yet: {seeds} of 5 seeds finished |" \
         in page.read_text()
 
 
 @pytest.mark.parametrize("lo, hi, paper, words", [
-    (100, 900, 1720, "reproduced (a smaller effect than the paper's)"),
+    (100, 900, 1720, "reproduced"),   # the paper's 1720 outside: said in its own column
     (-900, -100, 1720, "not reproduced: the opposite direction"),
     (-100, 900, 1720, "not reproduced: the paper's difference lies outside the interval"),
     (-100, 2000, 1720, "inconclusive at 5 seeds"),
@@ -189,10 +199,13 @@ def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(resul
     assert "| Hopper-v4 | ddpg+smse(T=3) [precision=bf16] | stage1_bf16 | 5 | 1M | bf16 | 3590 ± 263 |" in text
     assert "| Hopper-v4 | ddpg+smse(T=3) | stage1 | 5 | 1M | fp32 | 3600 ± 224 |" in text  # stage 1's cell unchanged
     assert "[precision=bf16] − ddpg+mse" not in text                                   # no cross-precision MSE cell
-    diff, lo, hi = bootstrap_difference(np.array(SMSE), np.array(BF16))
-    assert diff == pytest.approx(-10) and lo < 0 < hi
-    assert (f"| 3600 ± 224 | 3590 ± 263 | -10 [{lo:.0f}, {hi:.0f}] | -0.3% | bf16 learns as fp32: the interval "
-            "holds 0 and the means are within 10% |") in text
+    w, e = stats.welch(np.array(SMSE), np.array(BF16)), stats.equivalence(np.array(SMSE), np.array(BF16), 360)
+    assert w.diff == pytest.approx(-10) and -360 < e.at90.lo and e.at90.hi < 360  # margin: 10% of fp32's 3600
+    assert (f"| 3600 ± 224 | 3590 ± 263 | -10 [{w.lo:.0f}, {w.hi:.0f}] | -10 [{e.at90.lo:.0f}, {e.at90.hi:.0f}] | ±360 | "
+            "-0.3% | bf16 learns as fp32: equivalent within the margin |") in text
+    # its scope: the row it tested and how its runs computed (the fixture's machine records nothing)
+    assert "Hopper-v4 ddpg+smse(T=3) [precision=bf16]: 5 runs on a machine whose summary does not record" in text
+    assert "nothing is claimed for bf16 as fp32 products, which it did not test" in text
     for seed in (4, 5):
         shutil.rmtree(results / "stage1_bf16" / f"smse_s{seed}")
     report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)])
@@ -201,7 +214,7 @@ def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(resul
 
 def test_ddpg_with_an_asymmetric_loss_is_set_against_td3_at_its_precision(results, tmp_path):
     """The paper's headline (DDPG+SMSE comparable with TD3): stage 3's TD3 arm against stage 1's
-    DDPG arms of the same precision, the bootstrap interval, and the match verdict."""
+    DDPG arms of the same precision, judged by the equivalence test at ±10% of TD3's mean."""
     td3 = [2900.0, 3100.0, 3400.0, 3700.0, 3900.0]  # mean 3400: DDPG+SMSE (3600) − TD3 = +200
     for seed, r in enumerate(td3, 1):
         as_campaign_run(write_run(results / "stage3" / f"td3_s{seed}", algo="td3", loss="mse", env="hopper",
@@ -209,10 +222,11 @@ def test_ddpg_with_an_asymmetric_loss_is_set_against_td3_at_its_precision(result
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
     text = page.read_text().split("## One critic against TD3's two")[1].split("\n## ")[0]
-    diff, lo, hi = bootstrap_difference(np.array(td3), np.array(SMSE))
-    assert diff == pytest.approx(200) and lo < 0 < hi
-    assert (f"| Hopper-v4 | ddpg+smse(T=3) − td3+mse | 3400 → 3600 | 200 [{lo:.0f}, {hi:.0f}] | 190 | "
-            "comparable: the interval holds 0 |") in text                  # paper: 3590 − 3400
+    w, e = stats.welch(np.array(td3), np.array(SMSE)), stats.equivalence(np.array(td3), np.array(SMSE), 340)
+    assert w.diff == pytest.approx(200) and w.lo < 0 < w.hi and e.at90.hi > 340  # holds 0, yet not equivalent
+    assert (f"| Hopper-v4 | ddpg+smse(T=3) − td3+mse | 3400 → 3600 | 200 [{w.lo:.0f}, {w.hi:.0f}] | "
+            f"200 [{e.at90.lo:.0f}, {e.at90.hi:.0f}] | ±340 | 190 | not shown equivalent: the 90% interval reaches past "
+            "the margin, and the 95% interval holds 0 | consistent with the paper |") in text  # paper: 3590 − 3400
     assert "ddpg+mse − td3" not in text                                    # only asymmetric DDPG arms
 
 
@@ -222,29 +236,27 @@ def test_a_small_difference_of_large_returns_is_printed_at_the_returns_precision
                               env_id="Hopper-v4", seed=1, final=3558.24))
     page = tmp_path / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
-    assert "| 3558 → 3600 | 42 (1 seed: no interval) | 190 | no verdict: 1 seed |" in page.read_text()  # fp32 TD3: not planned
-
-
-@pytest.mark.parametrize("lo, hi, words", [(50, 400, "above TD3"), (-400, -50, "below TD3"), (-50, 400, "comparable")])
-def test_match_verdicts(lo, hi, words):
-    from asymq.report.results import match_verdict
-    assert match_verdict(lo, hi).startswith(words)
+    assert "| 3558 → 3600 | 42 (1 seed: no interval) | – | ±356 | 190 | no verdict: 1 seed |" in page.read_text()  # fp32 TD3: not planned
 
 
 @pytest.mark.parametrize("fp32, shift, words", [
-    (SMSE, -800.0, "bf16 does not pass: the interval excludes 0 and the means differ by more than 10%"),
-    ([2000.0, 2600.0, 3600.0, 4600.0, 5200.0], -400.0, "bf16 does not pass: the means differ by more than 10%"),
+    (SMSE, -800.0, "bf16 does not pass: below fp32: the 95% interval excludes 0"),
+    ([2000.0, 2600.0, 3600.0, 4600.0, 5200.0], -400.0, "bf16 does not pass: not shown equivalent to fp32"),
+    ([2000.0, 2600.0, 3600.0, 4600.0, 5200.0], 0.0, "bf16 does not pass: not shown equivalent to fp32"),  # same mean, wide
+    (SMSE, -50.0, "bf16 learns as fp32: equivalent within the margin"),
 ])
-def test_the_parity_rule_fails_on_a_shift_or_a_wide_gap(fp32, shift, words):
+def test_the_parity_rule_is_an_equivalence_test(fp32, shift, words):
+    """The same mean with a wide spread does not pass: an interval that holds 0 is not evidence of parity."""
     import pandas as pd
 
     from asymq.report.results import precision_checks
     arm = lambda precision, r: {"env": "hopper", "env_id": "Hopper-v4", "algo": "ddpg", "loss": "smse", "T": 3.0,  # noqa: E731
                                 "precision": precision, "method": f"smse {precision}", "n": 5, "returns": r,
-                                "mean": r.mean(), "std": r.std(ddof=1)}
+                                **{f"m_{k}": r for k in ("final", "last10", "auc")},
+                                "mean": r.mean(), "std": r.std(ddof=1), "arithmetic": None}
     table = pd.DataFrame([arm("fp32", np.array(fp32)), arm("bf16", np.array(fp32) + shift)])
     (check,) = precision_checks(table, {("hopper", "ddpg", "smse", "fp32"): 5, ("hopper", "ddpg", "smse", "bf16"): 5})
-    assert check["verdict"] == words
+    assert check["verdict"].startswith(words)
 
 
 def test_stage4_at_1m_of_minatars_5m_is_labelled_and_judged_by_direction(results, tmp_path):
@@ -261,5 +273,28 @@ def test_stage4_at_1m_of_minatars_5m_is_labelled_and_judged_by_direction(results
     assert "(10 episodes, deterministic policy; DQN ε-greedy with ε = 0.05)" in text  # DQN's evaluation ε, from its configs
     assert "| MinAtar/Breakout-v0 | dqn+mse | stage4 | 5 | 1M | fp32 | 12.00 ± 1.58 | 12.00 | 17.15 ± 0.94 (at 5M) | – |" in text
     row = next(line for line in text.splitlines() if line.startswith("| MinAtar/Breakout-v0 | dqn+smse(T=20) − dqn+mse"))
-    assert "| 0.30 [-1.40, 2.10] |" in row  # 12.3 − 12.0, all three at one precision; the interval holds 0 and the paper's 0.38, which is not judged at 1M
-    assert row.endswith("| 12.00 → 12.17 | 0.38 | inconclusive at 5 seeds and 1M of the paper's protocol's 5M steps |")
+    assert "| 0.30 [-2.02, 2.62] | 0.30 [-1.40, 2.10] |" in row  # 12.3 − 12.0, Welch then bootstrap, at one precision
+    assert row.endswith("| 12.00 → 12.17 | 0.38 | inconclusive at 5 seeds and 1M of the paper's protocol's 5M steps | "
+                        "not judged: the paper's is at its own budget | 12.00 of 17.15 at 5M (70%); 12.30 of 17.53 at 5M (70%) |")
+
+
+def test_a_lost_stretch_and_a_metric_that_points_the_other_way_are_on_the_page(results, tmp_path):
+    """A resume that recorded how far the run had got lists the stretch it trained twice; SMSE arms
+    that end higher but spend most of training lower get a sentence under the whole-curve table."""
+    import pandas as pd
+
+    run = results / "stage1" / "mse_s1"
+    s = json.loads((run / "summary.json").read_text())
+    s["segments"].append({**s["segments"][0], "from_step": 2000, "previous_step": 2600})
+    (run / "summary.json").write_text(json.dumps(s))
+    for seed, final in enumerate(SMSE, 1):  # 0 until the last evaluation: the mean over all is final / 3
+        ev = results / "stage1" / f"smse_s{seed}" / "eval.csv"
+        pd.read_csv(ev).assign(return_mean=[0.0, 0.0, final]).to_csv(ev, index=False)
+    page = tmp_path / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)]) == 0
+    text = page.read_text()
+    assert "| stage1/mse_s1 | 2,000 | 2,600 | 0.00 | recorded |" in text.split("## Lost stretches")[1]
+    auc = stats.welch(np.array(MSE) - 100 / 3 + 50 / 3, np.array(SMSE) / 3)  # MSE's evaluations: final − 100, + 50, final
+    assert auc.hi < 0 < stats.welch(np.array(MSE), np.array(SMSE)).lo
+    assert ("- Hopper-v4, ddpg+smse(T=3) − ddpg+mse: the final return's interval lies above 0 (1700 [1293, 2107]), "
+            f"but for the mean over all evaluations it lies below 0 ({auc.diff:.0f} [{auc.lo:.0f}, {auc.hi:.0f}]).") in text

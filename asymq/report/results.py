@@ -1,26 +1,28 @@
 """The results page: the campaign's finished runs (``results/<stage>/<run>/``) beside the paper's
-Table 1 and CleanRL's published returns, with the SMSE − MSE difference and a verdict per cell.
+Table 1 and CleanRL's published returns (``published.yaml``, a source per table), with each
+difference, its interval and a verdict; the page's prose is ``page.md``, a template.
 
     python -m asymq.report results --out docs/results --page docs/results.md
 
 Final return = a run's last evaluation (the deterministic policy over ``eval_episodes`` episodes;
 DQN acts ε-greedily with ``env.eval_epsilon``, 0.05 on MinAtar as CleanRL's evaluation does; the
-page reads both from the runs' configs); mean ± sample std over seeds. The difference of a loss against MSE (same env and algo) is the difference of the
-two arms' means, with a 95% percentile-bootstrap interval (each arm's seeds redrawn with
-replacement, ``REPS`` times, seeded: the page is the same on every regeneration). Verdicts:
+page reads both from the runs' configs); mean ± sample std over seeds. Every difference of two arms'
+means has Welch's 95% interval (asymq/report/stats.py says why), the percentile bootstrap beside it.
+Verdicts of a loss against MSE (same env, algo and precision):
 
 - **reproduced**: the interval excludes 0 on the side of the paper's difference;
 - **not reproduced**: the interval excludes 0 on the other side, or excludes the paper's
   difference while holding 0 (the paper's effect is ruled out, no effect is not);
 - **inconclusive**: anything else (at this many seeds the data cannot tell).
 
-Where the runs stop short of the paper's budget (stage 4 trains 1M of the 5M frames of the MinAtar
-paper, whose hyperparameters the paper says its Table 4 runs used; it states no budget itself), only
-the direction is judged: reproduced or the opposite direction, else inconclusive.
+Each also says whether the paper's difference lies inside the interval, and each arm's mean as a
+share of the paper's. Where the runs stop short of the paper's budget (stage 4 trains 1M of the 5M
+frames of the MinAtar paper) only the direction is judged.
 
-The paper's headline claim, DDPG with an asymmetric loss (one critic) comparable with TD3 (two),
-gets its own table: each such DDPG arm against TD3 with MSE on the same env and precision, with the
-same interval, judged *comparable* (it holds 0), *above* or *below* (it excludes 0).
+"Comparable" (DDPG with an asymmetric loss and one critic against TD3) and the bf16 parity rule are
+equivalence tests (TOST) with a margin of ±10% of the reference arm's mean. The final return is the
+headline; the mean over the last 10% of training and over all evaluations stand beside it, and the
+page says where they point another way. Lost stretches (asymq/report/stretches.py) are listed per run.
 
 A stage's notes, hand-written in ``results/<stage>/notes.md``, are placed under its section, followed
 by ``standing.md``, where its unfinished runs stood when the campaign runner last stopped (written by
@@ -28,71 +30,49 @@ by ``standing.md``, where its unfinished runs stood when the campaign runner las
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from pathlib import Path
+from string import Template
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from asymq.recorder import read_summary
+from asymq.report import stats, stretches
 from asymq.report.iqm import MIN_SEEDS_FOR_INTERVAL, iqm
 from asymq.report.runs import load
 from asymq.report.tables import num, seeds_text, steps_label
 
-REPS = 10_000
-# Paper Table 1 (the paper ran -v3; x 10^3 there): (env, algo, loss) -> (mean, std) over 5 seeds.
-PAPER = {
-    ("hopper", "ddpg", "mse"): (1870, 330), ("hopper", "ddpg", "smse"): (3590, 270),
-    ("hopper", "ddpg", "smse_star"): (3240, 180), ("hopper", "td3", "mse"): (3400, 410),
-    ("hopper", "sac_s", "mse"): (1830, 240), ("hopper", "sac_s", "smse"): (3210, 160),
-    ("walker2d", "ddpg", "mse"): (1670, 370), ("walker2d", "ddpg", "smse"): (4150, 460),
-    ("walker2d", "ddpg", "smse_star"): (4160, 500), ("walker2d", "td3", "mse"): (3780, 330),
-    ("walker2d", "sac_s", "mse"): (3070, 550), ("walker2d", "sac_s", "smse"): (4650, 180),
-}
-# Paper Table 4 (MinAtar, 5M frames; asymq's stage 4 stops at 1M): (env, algo, loss) -> (mean, std).
-PAPER_MINATAR = {("minatar_breakout", "dqn", "mse"): (17.15, 0.94), ("minatar_breakout", "dqn", "smse"): (17.53, 2.28)}
-# CleanRL's published returns on the v4 envs (CLEANRL_PAGES, read at cleanrl commit 35896b1 for
-# DDPG and 33a5609 for TD3): (env, algo) -> (mean, std).
-# Their DDPG/TD3 pages: "the average episodic returns ... (3 random seeds)", returns of the training
-# episodes (with exploration noise), not of a deterministic evaluation. SAC-S has no CleanRL
-# counterpart (CleanRL's SAC has two critics).
-CLEANRL = {("hopper", "ddpg"): (1576.78, 818.98), ("walker2d", "ddpg"): (1240.16, 390.10),
-           ("hopper", "td3"): (3134.61, 360.18), ("walker2d", "td3"): (4057.59, 658.78)}
-CLEANRL_PAGES = ("https://docs.cleanrl.dev/rl-algorithms/ddpg/#experiment-results",
-                 "https://docs.cleanrl.dev/rl-algorithms/td3/#experiment-results",
-                 "https://docs.cleanrl.dev/rl-algorithms/sac/")
-# Its SAC page (CLEANRL_PAGES[2], read at cleanrl commit 01bd173) gives -v2 returns only, of a
-# SAC with two critics: quoted under the table, not put beside SAC-S.
-CLEANRL_SAC_V2 = {"Hopper-v2": (2685.76, 762.16), "Walker2d-v2": (4418.15, 592.82)}
+HERE = Path(__file__).parent
+REPS = 10_000  # bootstrap replicates of the extra column
 
 
-def bootstrap_difference(a: np.ndarray, b: np.ndarray, reps: int = REPS, seed: int = 0) -> tuple[float, float, float]:
-    """mean(b) − mean(a) and its 95% percentile-bootstrap interval, each arm redrawn on its own."""
-    rng = np.random.RandomState(seed)
-    da = a[rng.randint(0, len(a), (reps, len(a)))].mean(1)
-    db = b[rng.randint(0, len(b), (reps, len(b)))].mean(1)
-    lo, hi = np.percentile(db - da, [2.5, 97.5])
-    return float(b.mean() - a.mean()), float(lo), float(hi)
+@functools.cache
+def published() -> dict:
+    """``published.yaml``: the paper's Tables 1 and 4 and CleanRL's returns, keyed for look-up."""
+    raw = yaml.safe_load((HERE / "published.yaml").read_text())
+    t1, t4 = raw["paper_table1"], raw["paper_table4"]
+    paper = {(env, m["algo"], m["loss"]): tuple(cell) for env, row in t1["envs"].items()
+             for m, cell in zip(t1["methods"], row["cells"])}
+    minatar = {(c["env"], c["algo"], c["loss"]): (c["mean"], c["std"]) for c in t4["cells"]}
+    return {"paper": paper, "minatar": minatar, "table1": t1, "table4": t4,
+            "scale": {env: row["scale"] for env, row in t1["envs"].items()},
+            "cleanrl": {(c["env"], c["algo"]): (c["mean"], c["std"]) for c in raw["cleanrl"]["cells"]},
+            "cleanrl_meta": raw["cleanrl"], "cleanrl_sac": raw["cleanrl_sac_v2"]}
 
 
-def verdict(lo: float, hi: float, paper: float | None, n: int, short_of: str | None = None) -> str:
-    """``short_of``: where the runs stop short of the paper's budget (e.g. "1M of the paper's protocol's 5M
-    steps"). Then only the direction is judged: a difference measured earlier in training says
-    nothing about the size of the paper's."""
-    if paper is None or paper == 0:
-        return f"no paper number; the interval {'excludes' if lo > 0 or hi < 0 else 'holds'} 0"
-    at = f" at {short_of}" if short_of else ""
-    side = math.copysign(1, paper)
-    if (lo > 0 and side > 0) or (hi < 0 and side < 0):
-        size = "" if short_of or lo <= paper <= hi else \
-            f" (a {'smaller' if abs(hi if side > 0 else lo) < abs(paper) else 'larger'} effect than the paper's)"
-        return "reproduced" + size + at
-    if lo > 0 or hi < 0:
-        return "not reproduced: the opposite direction" + at
-    if not short_of and not lo <= paper <= hi:
-        return "not reproduced: the paper's difference lies outside the interval"
-    return f"inconclusive at {n} seeds" + (f" and {short_of}" if short_of else "")
+@functools.cache
+def template() -> dict[str, Template]:
+    """``page.md``'s blocks by name."""
+    parts = re.split(r"^<!-- block: (\w+) -->\n", (HERE / "page.md").read_text(), flags=re.M)
+    return {name: Template(body.rstrip("\n")) for name, body in zip(parts[1::2], parts[2::2])}
+
+
+def block(name: str, **values) -> list[str]:
+    return [template()[name].substitute(values), ""]
 
 
 def _fmt(mean_std: tuple[float, float] | None) -> str:
@@ -100,41 +80,70 @@ def _fmt(mean_std: tuple[float, float] | None) -> str:
 
 
 def paper_of(env: str, algo: str, loss: str) -> tuple[float, float] | None:
-    return PAPER.get((env, algo, loss)) or PAPER_MINATAR.get((env, algo, loss))
+    p = published()
+    return p["paper"].get((env, algo, loss)) or p["minatar"].get((env, algo, loss))
 
 
 def paper_steps(env: str, algo: str) -> int:
     """The budget of the paper's number: Table 4 (MinAtar) at 5M frames, Table 1 at 1M steps."""
-    return 5_000_000 if any(k[:2] == (env, algo) for k in PAPER_MINATAR) else 1_000_000
+    p = published()
+    table = p["table4"] if any(k[:2] == (env, algo) for k in p["minatar"]) else p["table1"]
+    return int(table["steps"])
 
 
-def _paper(mean_std: tuple[float, float] | None) -> str:
-    """A paper cell as the paper prints it (Table 1 in thousands)."""
+def _paper(env: str, mean_std: tuple[float, float] | None) -> str:
+    """A paper cell as the paper prints it (Table 1 per row in 10^scale; Table 4 at 5M frames)."""
     if mean_std is None:
         return "–"
-    if mean_std[0] < 100:  # Table 4
-        return f"{mean_std[0]:.2f} ± {mean_std[1]:.2f} (at 5M)"
-    return f"{mean_std[0] / 1000:.2f} ± {mean_std[1] / 1000:.2f} (×10³)"
+    scale = published()["scale"].get(env)
+    if scale is None:
+        return f"{mean_std[0]:.2f} ± {mean_std[1]:.2f} (at {steps_label(paper_steps(env, 'dqn'))})"
+    sup = str(scale).translate(str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹"))
+    return f"{mean_std[0] / 10 ** scale:.2f} ± {mean_std[1] / 10 ** scale:.2f} (×10{sup})"
 
 
 def _finished(runs) -> pd.DataFrame:
-    """The finished runs, each with its stage (the name of its run dir's parent) and an int seed."""
-    return runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
+    """The finished runs, each with its stage (the name of its run dir's parent), an int seed and its
+    three metrics (stats.run_metrics)."""
+    ok = runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
+    metrics = [stats.run_metrics(runs.evals[runs.evals.run == r.run], int(r.total_steps or r.step))
+               for r in ok.itertuples()]
+    return ok.assign(**{k: [m[k] for m in metrics] for k in stats.METRICS})
+
+
+def arithmetic(runs, run_ids) -> dict[str, int]:
+    """How a bf16 arm's runs computed: runs with every segment on a CPU with bf16 instructions
+    ("native"), any segment without ("as fp32 products"), or nothing recorded."""
+    counts = {"native": 0, "as fp32 products": 0, "not recorded": 0}
+    for d in runs.runs[runs.runs.run.isin(run_ids)].run_dir:
+        flags = {(g.get("machine") or {}).get("bf16_instructions") for g in (read_summary(Path(d)) or {}).get("segments", [])}
+        counts["as fp32 products" if False in flags else "native" if flags == {True} else "not recorded"] += 1
+    return counts
 
 
 def arms(runs) -> pd.DataFrame:
-    """One row per (env, algo, loss, precision, method) of finished runs: their stages, seeds, returns,
-    mean ± std, IQM."""
+    """One row per (env, algo, loss, precision, method) of finished runs: their stages, seeds, final
+    returns and the other two metrics per seed, mean ± std, IQM, and for bf16 how its runs computed."""
     ok = _finished(runs)
     rows = []
     for (env, algo, loss, precision, method), g in ok.groupby(["env", "algo", "loss", "precision", "method"], sort=True):
         r = g.final_return.to_numpy(float)
         rows.append({"stage": ", ".join(sorted(set(g.stage))), "env": env, "env_id": g.env_id.iloc[0], "algo": algo,
                      "loss": loss, "T": g["T"].iloc[0], "precision": precision, "method": method, "n": len(r),
-                     "seeds": sorted(int(s) for s in g.seed),
+                     "seeds": sorted(int(s) for s in g.seed), "runs": list(g.run),
                      "steps": int(g.step.max()), "returns": r, "mean": r.mean(),
-                     "std": r.std(ddof=1) if len(r) > 1 else math.nan, "iqm": iqm(r)})
+                     **{f"m_{k}": g[k].to_numpy(float) for k in stats.METRICS},
+                     "std": r.std(ddof=1) if len(r) > 1 else math.nan, "iqm": iqm(r),
+                     "arithmetic": arithmetic(runs, g.run) if precision == "bf16" else None})
     return pd.DataFrame(rows)
+
+
+def precision_cell(arm: pd.Series) -> str:
+    """The precision of an arm, and for bf16 how many of its runs multiplied as fp32 products."""
+    a = arm.get("arithmetic")
+    if not isinstance(a, dict) or not a["as fp32 products"]:
+        return arm.precision
+    return f"{arm.precision} ({a['as fp32 products']} of {arm.n} as fp32 products)"
 
 
 Planned = dict[tuple[str, str, str, str], int]  # (env, algo, loss, precision) -> seeds the campaign plans
@@ -146,25 +155,41 @@ def _due(planned: Planned, *arms: pd.Series) -> int:
 
 
 def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
-    """``arm`` − ``base``: the difference of their means, its bootstrap interval, and
-    ``judge(diff, lo, hi, n)`` once every planned seed of both arms is in (else "no verdict yet")."""
-    diff, lo, hi = bootstrap_difference(base.returns, arm.returns)
+    """``arm`` − ``base``: Welch's difference of their final returns (and of the other two metrics),
+    the bootstrap beside it, and ``judge(welch)`` once every planned seed of both arms is in (else
+    "no verdict yet")."""
     n, due = min(arm.n, base.n), _due(planned, arm, base)
-    return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "lo": lo, "hi": hi, "n": n,
-            "scale": max(abs(arm["mean"]), abs(base["mean"])),
+    enough = n >= MIN_SEEDS_FOR_INTERVAL
+    welch = {k: stats.welch(base[f"m_{k}"], arm[f"m_{k}"]) if enough else None for k in stats.METRICS}
+    diff = float(arm.returns.mean() - base.returns.mean())
+    mixed = arithmetic_note(arm, base)
+    return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "n": n, "welch": welch,
+            "boot": stats.bootstrap(base.returns, arm.returns, REPS) if enough else None,
+            "scale": max(abs(arm["mean"]), abs(base["mean"])), "judged": enough and n >= due,
             "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else
-                       f"no verdict: {seeds_text(n)}" if n < MIN_SEEDS_FOR_INTERVAL else judge(diff, lo, hi, n)}
+                       f"no verdict: {seeds_text(n)}" if not enough else judge(welch["final"]) + mixed}
 
 
-def _interval(c: dict, ref: float | None = None) -> str:
-    """A comparison's difference and its bootstrap interval ("d [lo, hi]"); with fewer than
-    MIN_SEEDS_FOR_INTERVAL seeds in an arm, the difference alone. All at one precision, set by
-    ``ref`` or else by the largest of the arms' means and the three numbers (a Hopper difference
-    of 42 is printed as returns are, "42", not "41.76")."""
-    r = ref if ref is not None else max(abs(c["diff"]), abs(c["lo"]), abs(c["hi"]), c.get("scale", 0))
+def arithmetic_note(arm: pd.Series, base: pd.Series) -> str:
+    """Where two bf16 arms computed differently (one's runs as fp32 products more than the other's), the
+    verdict says so: it then compares two kinds of arithmetic as well as two methods."""
+    a, b = arm.get("arithmetic"), base.get("arithmetic")
+    if not isinstance(a, dict) or not isinstance(b, dict) or a["as fp32 products"] == b["as fp32 products"]:
+        return ""
+    return (f" (bf16 arithmetic differs: {b['as fp32 products']} of {base.n} {base.method} runs and "
+            f"{a['as fp32 products']} of {arm.n} {arm.method} runs as fp32 products)")
+
+
+def _interval(c: dict, d: stats.Difference | None = None, ref: float | None = None) -> str:
+    """A difference and its interval ("d [lo, hi]"), Welch's of the final return unless ``d``; with
+    fewer than MIN_SEEDS_FOR_INTERVAL seeds in an arm, the difference alone. All at one precision, set
+    by ``ref`` or else by the largest of the arms' means and the three numbers (a Hopper difference of
+    42 is printed as returns are, "42", not "41.76")."""
     if c["n"] < MIN_SEEDS_FOR_INTERVAL:
-        return f"{num(c['diff'], r)} ({seeds_text(c['n'])}: no interval)"
-    return f"{num(c['diff'], r)} [{num(c['lo'], r)}, {num(c['hi'], r)}]"
+        return f"{num(c['diff'], ref or c['scale'])} ({seeds_text(c['n'])}: no interval)"
+    d = d or c["welch"]["final"]
+    r = ref if ref is not None else max(abs(d.diff), abs(d.lo), abs(d.hi), c.get("scale", 0))
+    return f"{num(d.diff, r)} [{num(d.lo, r)}, {num(d.hi, r)}]"
 
 
 def _paper_difference(env: str, arm: tuple[str, str], base: tuple[str, str]) -> float | None:
@@ -173,57 +198,93 @@ def _paper_difference(env: str, arm: tuple[str, str], base: tuple[str, str]) -> 
     return p_arm[0] - p_base[0] if p_arm and p_base else None
 
 
+def verdict(lo: float, hi: float, paper: float | None, n: int, short_of: str | None = None) -> str:
+    """A loss against MSE from the interval [lo, hi] of their difference. ``short_of``: where the runs
+    stop short of the paper's budget (e.g. "1M of the paper's protocol's 5M steps"); then only the
+    direction is judged: a difference measured earlier in training says nothing about the size of the
+    paper's."""
+    if paper is None or paper == 0:
+        return f"no paper number; the interval {'excludes' if lo > 0 or hi < 0 else 'holds'} 0"
+    at = f" at {short_of}" if short_of else ""
+    side = math.copysign(1, paper)
+    if (lo > 0 and side > 0) or (hi < 0 and side < 0):
+        return "reproduced" + at
+    if lo > 0 or hi < 0:
+        return "not reproduced: the opposite direction" + at
+    if not short_of and not lo <= paper <= hi:
+        return "not reproduced: the paper's difference lies outside the interval"
+    return f"inconclusive at {n} seeds" + (f" and {short_of}" if short_of else "")
+
+
+def consistency(c: dict, paper: float | None, short_of: str | None) -> str:
+    """Whether the paper's difference lies inside asymq's interval of the final return."""
+    if paper is None:
+        return "–"
+    if short_of:
+        return "not judged: the paper's is at its own budget"
+    if c["n"] < MIN_SEEDS_FOR_INTERVAL:
+        return "–"
+    d = c["welch"]["final"]
+    if d.holds(paper):
+        return "consistent with the paper"
+    return f"not consistent with the paper: its {num(paper, c['scale'])} lies {'above' if paper > d.hi else 'below'} the interval"
+
+
+def standing(arm: pd.Series, short_of: str | None) -> str:
+    """An arm's mean against the paper's number for it: "2946 of 4150 (71%)"."""
+    p = paper_of(arm.env, arm.algo, arm.loss)
+    if p is None:
+        return f"{num(arm['mean'])} (no paper number)"
+    at = f" at {steps_label(paper_steps(arm.env, arm.algo))}" if short_of else ""
+    return f"{num(arm['mean'])} of {num(p[0])}{at} ({arm['mean'] / p[0]:.0%})"
+
+
+def _base(table: pd.DataFrame, arm: pd.Series, algo: str) -> pd.Series | None:
+    """The MSE arm of ``algo`` on ``arm``'s env at its precision."""
+    base = table[(table.env == arm.env) & (table.algo == algo) & (table.loss == "mse") & (table.precision == arm.precision)]
+    return None if base.empty else base.iloc[0]
+
+
 def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
     """Each non-MSE arm against the MSE arm of its env, algo and precision. ``planned``: the seeds
     the campaign plans per cell; a cell with fewer finished gets no verdict yet."""
     out, planned = [], planned or {}
     for _, arm in table[table.loss != "mse"].iterrows():
-        base = table[(table.env == arm.env) & (table.algo == arm.algo) & (table.loss == "mse")
-                     & (table.precision == arm.precision)]
-        if base.empty:
+        base = _base(table, arm, arm.algo)
+        if base is None:
             continue
-        base = base.iloc[0]
         paper = _paper_difference(arm.env, (arm.algo, arm.loss), (arm.algo, "mse"))
         steps, full = min(arm.steps, base.steps), paper_steps(arm.env, arm.algo)
         short_of = f"{steps_label(steps)} of the paper's protocol's {steps_label(full)} steps" if steps < full else None
-        out.append({**_versus(arm, base, planned, lambda d, lo, hi, n: verdict(lo, hi, paper, n, short_of)),
-                    "iqm": (base.iqm, arm.iqm), "paper": paper})
+        c = _versus(arm, base, planned, lambda w: verdict(w.lo, w.hi, paper, min(arm.n, base.n), short_of))
+        out.append({**c, "iqm": (base.iqm, arm.iqm), "paper": paper, "short_of": short_of,
+                    "consistent": consistency(c, paper, short_of),
+                    "standing": f"{standing(base, short_of)}; {standing(arm, short_of)}"})
     return out
-
-
-def match_verdict(lo: float, hi: float) -> str:
-    """The paper's headline claim is a match, not a win: DDPG with one critic and an asymmetric loss
-    is "comparable with" TD3's two critics (Table 1 gives DDPG+SMSE 3.59 against TD3 3.40 on Hopper)."""
-    if lo > 0:
-        return "above TD3: the interval excludes 0"
-    if hi < 0:
-        return "below TD3: the interval excludes 0"
-    return "comparable: the interval holds 0"
 
 
 def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
     """The paper's headline: each DDPG arm with an asymmetric loss (one critic) against TD3 with MSE
-    (two critics, clipped double Q) on the same env and precision, judged by ``match_verdict`` once
-    every planned seed of both arms is in."""
+    (two critics, clipped double Q) on the same env and precision, by the equivalence test, once every
+    planned seed of both arms is in."""
     out, planned = [], planned or {}
     for _, arm in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows():
-        base = table[(table.env == arm.env) & (table.algo == "td3") & (table.loss == "mse")
-                     & (table.precision == arm.precision)]
-        if base.empty:
+        base = _base(table, arm, "td3")
+        if base is None:
             continue
-        base = base.iloc[0]
-        out.append({**_versus(arm, base, planned, lambda d, lo, hi, n: match_verdict(lo, hi)),
-                    "means": (base["mean"], arm["mean"]),
-                    "paper": _paper_difference(arm.env, ("ddpg", arm.loss), ("td3", "mse"))})
+        margin = stats.EQUIVALENCE_MARGIN * abs(base["mean"])
+        judge = lambda w: stats.equivalence_verdict(stats.equivalence(base.returns, arm.returns, margin), "TD3")  # noqa: E731
+        c = _versus(arm, base, planned, judge)
+        paper = _paper_difference(arm.env, ("ddpg", arm.loss), ("td3", "mse"))
+        out.append({**c, "means": (base["mean"], arm["mean"]), "margin": margin, "paper": paper,
+                    "tost90": stats.equivalence(base.returns, arm.returns, margin).at90 if c["n"] >= MIN_SEEDS_FOR_INTERVAL else None,
+                    "consistent": consistency(c, paper, None)})
     return out
-
-
-PARITY_WITHIN = 0.10  # the README's rule for bf16: the CI of bf16 − fp32 holds 0 and the means are within 10%
 
 
 def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
     """Each arm trained at another precision than fp32 against the fp32 arm of the same env, algo,
-    loss and T, judged by the parity rule (``PARITY_WITHIN``) once every planned seed is in."""
+    loss and T, by the equivalence test, once every planned seed is in."""
     out, planned = [], planned or {}
     for _, arm in table[table.precision != "fp32"].iterrows():
         same_t = table["T"].isna() if math.isnan(arm["T"]) else table["T"] == arm["T"]
@@ -232,20 +293,64 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
         if base.empty:
             continue
         base = base.iloc[0]
-        relative = lambda d: d / abs(base["mean"]) if base["mean"] else math.nan  # noqa: E731
-        c = _versus(arm, base, planned, lambda d, lo, hi, n: parity_verdict(arm.precision, relative(d), lo, hi))
-        out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]), "rel": relative(c["diff"])})
+        margin = stats.EQUIVALENCE_MARGIN * abs(base["mean"])
+        judge = lambda w: parity_verdict(arm.precision, stats.equivalence(base.returns, arm.returns, margin))  # noqa: E731
+        c = _versus(arm, base, planned, judge)
+        out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]), "margin": margin,
+                    "rel": c["diff"] / abs(base["mean"]) if base["mean"] else math.nan,
+                    "tost90": stats.equivalence(base.returns, arm.returns, margin).at90 if c["n"] >= MIN_SEEDS_FOR_INTERVAL else None,
+                    "arithmetic": arm.get("arithmetic"), "what": f"{arm.env_id} {arm.method}"})
     return out
 
 
-def parity_verdict(precision: str, rel: float, lo: float, hi: float) -> str:
-    """The parity rule: the interval of other − fp32 holds 0 and the means are within ``PARITY_WITHIN``."""
-    holds, close = lo <= 0 <= hi, abs(rel) <= PARITY_WITHIN
-    if holds and close:
-        return f"{precision} learns as fp32: the interval holds 0 and the means are within {PARITY_WITHIN:.0%}"
-    return f"{precision} does not pass: " + " and ".join(
-        w for w, bad in (("the interval excludes 0", not holds),
-                         (f"the means differ by more than {PARITY_WITHIN:.0%}", not close)) if bad)
+def parity_verdict(precision: str, e: stats.Equivalence) -> str:
+    """The parity rule: bf16 learns as fp32 when the equivalence test passes."""
+    if e.equivalent:
+        return f"{precision} learns as fp32: equivalent within the margin"
+    return f"{precision} does not pass: " + stats.equivalence_verdict(e, "fp32").replace("not shown equivalent",
+                                                                                         "not shown equivalent to fp32")
+
+
+SIDE = {1: "lies above 0", -1: "lies below 0", 0: "holds 0"}
+
+
+def direction(d: stats.Difference | None) -> str:
+    return "–" if d is None else SIDE[d.side()]
+
+
+def disagreements(comps: list[dict]) -> list[str]:
+    """A sentence per judged comparison where the last-10% or all-evaluations interval lies on
+    another side of 0 than the final return's."""
+    out = []
+    for c in comps:
+        if not c["judged"]:
+            continue
+        final = c["welch"]["final"]
+        other = [f"{stats.METRICS[k]} it {direction(c['welch'][k])} ({_interval(c, c['welch'][k])})"
+                 for k in ("last10", "auc") if c["welch"][k].side() != final.side()]
+        if other:
+            out.append(f"- {c['env_id']}, {c['vs']}: the final return's interval {direction(final)} "
+                       f"({_interval(c)}), but for the " + ", and for the ".join(other) + ".")
+    return out
+
+
+def loss_asymmetry(runs, table: pd.DataFrame) -> tuple[list[list[str]], list[str]]:
+    """Per arm with an asymmetric loss: the range of its softmax weights and its EBR over training
+    (train.csv), and a sentence for each arm whose EBR stayed above 0.99 (then the loss is nearly MSE)."""
+    rows, nearly = [], []
+    for _, arm in table[table.loss != "mse"].iterrows():
+        tr = runs.trains[runs.trains.run.isin(arm.runs)]
+        if tr.empty or "ebr" not in tr or tr.ebr.dropna().empty:
+            continue
+        ebr = tr.ebr.dropna().to_numpy(float)
+        lo, hi = (float(np.nanmin(tr.w_min)), float(np.nanmax(tr.w_max))) if "w_min" in tr and tr.w_min.notna().any()             else (math.nan, math.nan)
+        p5, med, p95 = np.percentile(ebr, [5, 50, 95])
+        weights = "–" if math.isnan(lo) else f"[{lo:.3g}, {hi:.3g}]"
+        rows.append([arm.env_id, arm.method, weights, f"{med:.3f} ({p5:.3f}–{p95:.3f})"])
+        if med > 0.99:
+            nearly.append(f"{arm.method} on {arm.env_id}: the weights stay within {weights} and the EBR is {med:.3f}, so "
+                          "at this T the loss is nearly MSE, and its difference from MSE says little about asymmetry.")
+    return rows, nearly
 
 
 def seed_rows(runs) -> tuple[list[str], list[list[str]]]:
@@ -305,10 +410,32 @@ def run_rows(runs) -> list[list[str]]:
         else:
             member_steps = float((np.array(sizes) * spans).sum()) if spans.sum() else members * int(r.step)
         pack = " → ".join("?" if m is None else str(m) for i, m in enumerate(sizes) if i == 0 or m != sizes[i - 1])
+        train, logs = _logs_of(runs, r.run)
+        split = stretches.wall_split(train, s, logs)
+        hours = [f"{split[k] / 3600:.1f}" for k in ("trained_s", "retrained_s", "stalled_s")]
         rows.append([f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}", str(int(r.seed)), num(r.final_return),
-                     f"{wall / 3600:.1f}", f"{int(r.step) / wall:.0f}" if wall > 0 else "–",
+                     f"{wall / 3600:.1f}", *hours, f"{int(r.step) / wall:.0f}" if wall > 0 else "–",
                      f"{member_steps / wall:.0f}" if wall > 0 and member_steps == member_steps else "–", pack,
                      precision_label(str(s.get("precision", "?")), segments), "; ".join(machines), ", ".join(commits)])
+    return rows
+
+
+def _logs_of(runs, run: int) -> tuple[pd.DataFrame, list[pd.DataFrame]]:
+    """A run's train.csv rows and its other logs (whose rows stretches.py reads as time spent too)."""
+    return runs.trains[runs.trains.run == run], [runs.evals[runs.evals.run == run], runs.biases[runs.biases.run == run]]
+
+
+def lost_rows(runs) -> list[list[str]]:
+    """One row per lost stretch of a finished run (stretches.lost_stretches)."""
+    rows = []
+    for r in runs.ok.sort_values(["run_dir"]).itertuples():
+        s = read_summary(Path(r.run_dir)) or {}
+        train, logs = _logs_of(runs, r.run)
+        for st in stretches.lost_stretches(train, s, logs):
+            to = f"{st.to_step:,}" if st.exact else "unknown" if st.to_step is None else \
+                f"about {steps_label(round(st.to_step, -3))}"
+            rows.append([f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}", f"{st.from_step:,}", to,
+                         f"{st.lost_s / 3600:.2f}", "recorded" if st.exact else "estimated from the time jump"])
     return rows
 
 
@@ -341,7 +468,7 @@ def campaign_plan(results: Path) -> list[list[str]]:
         cells = sorted({(j["env"], j["algo"], j["loss"]) for j in jobs})
         done = [p for p in (results / stage).glob("*/summary.json")
                 if (read_summary(p.parent) or {}).get("status") == "finished"]
-        paper = "; ".join(f"{a}+{l}: {_paper(paper_of(e, a, l))}" for e, a, l in cells if paper_of(e, a, l))
+        paper = "; ".join(f"{a}+{l}: {_paper(e, paper_of(e, a, l))}" for e, a, l in cells if paper_of(e, a, l))
         precision = ", ".join(sorted({j["precision"] for j in jobs}))
         rows.append([stage, what, precision, str(len(jobs)), str(len(done)), paper or "–"])
     return rows
@@ -364,101 +491,103 @@ def evaluation_protocol(runs) -> str:
 def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     """Write the results page for the runs under ``results`` (the report's files in ``report_dir``)."""
     from asymq.campaign import STANDING
+    from asymq.report.figures import BAND
 
     runs = load([results]) if any(results.glob("**/.hydra/config.yaml")) else None
     table = arms(runs) if runs is not None else pd.DataFrame()
     rel = lambda p: Path(p).resolve().relative_to(page.parent.resolve()).as_posix()  # noqa: E731
-    lines = ["# asymq results", "",
-             "The paper's headline cells, trained by asymq from its own presets (`scripts/campaign.sh STAGE`), "
-             "regenerated by `python -m asymq.report results --out docs/results --page docs/results.md`. "
-             f"Final return = the last evaluation ({evaluation_protocol(runs)}) after the run's budget; "
-             "mean ± sample std over the seeds finished of seeds 1–5 (fixed in the presets; the tables give how many). "
-             "No run is left out or rerun with another seed; a run whose checkpoints were lost with its machine "
-             "started over from step 0, as its stage's notes say. The paper "
-             "ran the -v3 envs (mujoco-py); asymq runs -v4 (same dynamics, gymnasium's MuJoCo bindings).", ""]
-    lines += ["## The campaign", "", table_md(["stage", "what", "precision", "runs", "finished", "paper (Table 1 on -v3; Table 4)"],
-                                             campaign_plan(results)),
-              "Each stage runs 1M steps per run, checkpointed every 50k, in a fixed dir outside the work tree; "
-              "`scripts/campaign.sh STAGE` resumes what is unfinished and copies finished runs here.", ""]
+    pub, margin = published(), f"{stats.EQUIVALENCE_MARGIN:.0%}"
+    level = f"{stats.LEVEL:.0%}"
+    lines = block("intro", protocol=evaluation_protocol(runs), level=level, margin=margin)
+    lines += block("campaign", table=table_md(["stage", "what", "precision", "runs", "finished",
+                                               "paper (Table 1 on -v3; Table 4)"], campaign_plan(results)))
     if table.empty:
-        lines += ["No finished run yet.", ""]
+        lines += block("no_runs")
     else:
         header = ["env", "method", "stage", "seeds", "steps", "precision", "asymq", "asymq IQM", "paper (Table 1; Table 4)",
                   "CleanRL"]
-        rows = [[r.env_id, r.method, r.stage, str(r.n), steps_label(r.steps), r.precision, _fmt((r["mean"], r["std"])), num(r.iqm),
-                 _paper(paper_of(r.env, r.algo, r.loss)), _fmt(CLEANRL.get((r.env, r.algo)) if r.loss == "mse" else None)]
-                for _, r in table.iterrows()]
-        lines += ["## Final returns", "", table_md(header, rows),
-                  "CleanRL: the returns of training episodes (with exploration noise) over 3 seeds, as its "
-                  f"[DDPG]({CLEANRL_PAGES[0]}) and [TD3]({CLEANRL_PAGES[1]}) pages report them; asymq and the "
-                  f"paper report deterministic evaluations. Its [SAC]({CLEANRL_PAGES[2]}) page gives only -v2 "
-                  "returns, of a SAC with two critics (asymq's `sac_d`, not stage 3's single-critic SAC-S): "
-                  + ", ".join(f"{env} {_fmt(v)}" for env, v in CLEANRL_SAC_V2.items()) + ".", ""]
-        lines += ["Every seed's final return (a seed not finished yet: –):", "", table_md(*seed_rows(runs))]
-        comps = comparisons(table, planned_seeds())
+        rows = [[r.env_id, r.method, r.stage, str(r.n), steps_label(r.steps), precision_cell(r), _fmt((r["mean"], r["std"])),
+                 num(r.iqm), _paper(r.env, paper_of(r.env, r.algo, r.loss)),
+                 _fmt(pub["cleanrl"].get((r.env, r.algo)) if r.loss == "mse" else None)] for _, r in table.iterrows()]
+        meta, sac = pub["cleanrl_meta"], pub["cleanrl_sac"]
+        lines += block("final_returns", table=table_md(header, rows), seeds=table_md(*seed_rows(runs)),
+                       cleanrl_source=meta["source"], cleanrl_ddpg=meta["pages"]["ddpg"]["url"],
+                       cleanrl_td3=meta["pages"]["td3"]["url"], cleanrl_sac_source=sac["source"],
+                       cleanrl_sac_url=sac["page"]["url"], paper_source=pub["table1"]["source"],
+                       cleanrl_sac=", ".join(f"{c['env_id']} {_fmt((c['mean'], c['std']))}" for c in sac["cells"]))
+        planned = planned_seeds()
+        comps, matches, checks = comparisons(table, planned), against_td3(table, planned), precision_checks(table, planned)
         if comps:
-            header = ["env", "difference", "asymq (95% bootstrap CI)", "IQM (MSE → loss)", "paper", "verdict"]
-            rows = [[c["env_id"], c["vs"], _interval(c),
+            header = ["env", "difference", f"asymq (Welch {level})", f"bootstrap {level}", "IQM (MSE → loss)", "paper",
+                      "verdict", "the paper's difference", "against the paper (MSE; loss)"]
+            rows = [[c["env_id"], c["vs"], _interval(c), _interval(c, c["boot"]) if c["boot"] else "–",
                      f"{num(c['iqm'][0])} → {num(c['iqm'][1])}", "–" if c["paper"] is None else num(c["paper"]),
-                     c["verdict"]] for c in comps]
-            lines += ["## Against MSE", "", table_md(header, rows),
-                      "Verdicts, once every planned seed of both arms has finished: *reproduced* when the interval "
-                      "excludes 0 on the paper's side; *not reproduced* when it excludes 0 on the other side, or holds 0 "
-                      "and excludes the paper's difference; else *inconclusive*. Where the runs stop short of the "
-                      "paper's budget (stage 4: 1M of the MinAtar paper's 5M frames, whose hyperparameters the paper says "
-                      "its Table 4 runs used; it states no budget itself), only the direction is judged.", ""]
-        matches = against_td3(table, planned_seeds())
+                     c["verdict"], c["consistent"], c["standing"]] for c in comps]
+            short = sorted({f"{c['env_id']}: {c['short_of']}" for c in comps if c["short_of"]})
+            lines += block("against_mse", table=table_md(header, rows), level=level,
+                           short_of="; ".join(short) or "no arm today")
         if matches:
-            header = ["env", "difference", "means (TD3 → DDPG)", "asymq (95% bootstrap CI)", "paper", "verdict"]
-            rows = [[m["env_id"], m["vs"], f"{num(m['means'][0])} → {num(m['means'][1])}",
-                     _interval(m),
-                     "–" if m["paper"] is None else num(m["paper"]), m["verdict"]] for m in matches]
-            lines += ["## One critic against TD3's two", "", table_md(header, rows),
-                      "The paper's headline claim: DDPG with an asymmetric loss and one critic performs comparably with "
-                      "TD3, which trains two critics and takes the smaller target (Table 1). *Comparable* when the "
-                      "interval holds 0 (at 5 seeds this rules out only large gaps); *above* or *below* when it excludes "
-                      "0. Each DDPG arm is set against TD3 at the same precision.", ""]
-        checks = precision_checks(table, planned_seeds())
+            header = ["env", "difference", "means (TD3 → DDPG)", f"asymq (Welch {level})", "90% interval", "margin", "paper",
+                      "verdict", "the paper's difference"]
+            rows = [[m["env_id"], m["vs"], f"{num(m['means'][0])} → {num(m['means'][1])}", _interval(m),
+                     _interval(m, m["tost90"]) if m["tost90"] else "–", f"±{num(m['margin'])}",
+                     "–" if m["paper"] is None else num(m["paper"]), m["verdict"], m["consistent"]] for m in matches]
+            lines += block("one_critic", table=table_md(header, rows), level=level, margin=margin)
+        every = comps + matches + checks
+        judged = [c for c in every if c["n"] >= MIN_SEEDS_FOR_INTERVAL]
+        if judged:
+            header = ["env", "difference", *(f"{stats.METRICS[k]} (Welch {level})" for k in stats.METRICS), "direction (final; last 10%; all)"]
+            rows = [[c["env_id"], c["vs"], *(_interval(c, c["welch"][k]) for k in stats.METRICS),
+                     "; ".join(direction(c["welch"][k]) for k in stats.METRICS)] for c in judged]
+            said = disagreements(every)
+            lines += block("metrics", table=table_md(header, rows), level=level,
+                           disagreements="Where they point another way than the final return:\n\n" + "\n".join(said)
+                           if said else "For every judged comparison the three intervals lie on the same side of 0.")
+        asym_rows, nearly = loss_asymmetry(runs, table)
+        if asym_rows:
+            lines += block("near_mse", table=table_md(["env", "method", "weights (w_min, w_max)", "EBR median (5th–95th)"],
+                                                      asym_rows), nearly=" ".join(nearly))
         if checks:
-            header = ["env", "difference", "fp32", "other precision", "difference (95% bootstrap CI)", "relative", "verdict"]
-            rows = [[c["env_id"], c["vs"], _fmt(c["fp32"]), _fmt(c["other"]),
-                     _interval(c, c["fp32"][0]), f"{c['rel']:+.1%}", c["verdict"]]
-                    for c in checks]
-            lines += ["## Precision: does bf16 learn as fp32?", "", table_md(header, rows),
-                      "The learning-parity rule of the speed work (docs/benchmarks.md#precision): bf16 trains the "
-                      "campaign's later stages only if, at 1M steps and every planned seed, the interval of bf16 − fp32 "
-                      f"holds 0 and the means are within {PARITY_WITHIN:.0%}; else they stay at fp32.", ""]
+            header = ["env", "difference", "fp32", "other precision", f"difference (Welch {level})", "90% interval", "margin",
+                      "relative", "verdict"]
+            rows = [[c["env_id"], c["vs"], _fmt(c["fp32"]), _fmt(c["other"]), _interval(c, ref=c["fp32"][0]),
+                     _interval(c, c["tost90"], ref=c["fp32"][0]) if c["tost90"] else "–", f"±{num(c['margin'])}",
+                     f"{c['rel']:+.1%}", c["verdict"]] for c in checks]
+            lines += block("precision", table=table_md(header, rows), margin=margin, level=level,
+                           scope=" ".join(precision_scope(c) for c in checks))
     kinds = ("curves_", "ebr_", "smse_star_T_", "bias_")  # in the order the section's text names them
     rank = lambda p: next((i for i, k in enumerate(kinds) if p.name.startswith(k)), len(kinds))  # noqa: E731
     figures = sorted((report_dir / "figures").glob("*.png"), key=lambda p: (rank(p), p.name)) \
         if (report_dir / "figures").is_dir() else []
     if figures:
-        lines += ["## Curves", "", "Learning curves: per env every arm at once, as the paper's Figs 5 and 6 draw them "
-                  "(a band of ±½ std over seeds for MuJoCo, ±1 std for MinAtar), and, where an env ran several "
-                  "algorithms, one figure per algorithm with a band of ±1 std and each arm's seeds in its legend. Then "
-                  "EBR and T over training and, where a run measured it, the estimation bias of Fig 3; every table of "
-                  f"the paper's layout is in [the report]({rel(report_dir / 'report.md')}).", ""]
-        lines += [f"![{p.stem}]({rel(p)})" for p in figures] + [""]
+        lines += block("curves", band=BAND, report=rel(report_dir / "report.md"),
+                       figures="\n".join(f"![{p.stem}]({rel(p)})" for p in figures))
     stages = sorted(p for p in results.iterdir() if p.is_dir()) if results.is_dir() else []
     for stage in stages:
         texts = [(stage / name).read_text().strip() for name in ("notes.md", STANDING) if (stage / name).exists()]
         if texts:
             lines += [f"## {stage.name}: notes", "", "\n\n".join(texts), ""]
     if runs is not None and len(runs.ok):
-        header = ["run", "seed", "final return", "wall h", "env steps/s", "member-steps/s (pack)", "pack size",
-                  "precision", "machine", "asymq commit"]
-        legend = ("Wall h is the run's training time summed over its segments (evaluations and checkpoints "
-                  "included, the time between a stop and its resume not); env steps/s is its env steps over that "
-                  "time, so it is lower than the median `sps` of train.csv that the notes quote. "
-                  "Member-steps/s counts the steps of every run in the run's pack, weighted by segment; pack "
-                  "size lists the pack's size per segment where a relaunch re-split it. Machines and commits "
-                  "are listed once each, in the order the run's segments first trained on them.")
+        lost = lost_rows(runs)
+        lines += block("lost", table=table_md(["run", "resumed at", "had reached", "retrained h", "how known"], lost)
+                       if lost else "No run lost a stretch.\n")
+        header = ["run", "seed", "final return", "wall h", "trained h", "retrained h", "stalled h", "env steps/s",
+                  "member-steps/s (pack)", "pack size", "precision", "machine", "asymq commit"]
         rows = run_rows(runs)
-        if any(AS_FP32 in r[header.index("precision")] for r in rows):
-            legend += (f" bf16 ({AS_FP32}): the run trained on a CPU without bf16 instructions, where a bf16 "
-                       "layer multiplies its bf16 operands in fp32 and rounds the result once, a bf16 kernel's "
-                       "arithmetic up to the order of its sums ([benchmarks](benchmarks.md#bf16-layers-as-fp32-products)).")
-        lines += ["## Every run", "", legend, "", table_md(header, rows)]
+        emulated = any(AS_FP32 in r[header.index("precision")] for r in rows)
+        lines += block("every_run", table=table_md(header, rows),
+                       emulated=" " + template()["emulated"].template if emulated else "")
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text("\n".join(lines))
     return page
+
+
+def precision_scope(c: dict) -> str:
+    """What a parity verdict covers: its row, and how its bf16 runs computed."""
+    a = c.get("arithmetic") or {}
+    words = {"native": "with bf16 instructions", "as fp32 products": "as fp32 products (no bf16 instructions)",
+             "not recorded": "on a machine whose summary does not record its bf16 instructions (the run table names it)"}
+    text = f"{c['what']}: " + ", ".join(f"{n} run{'s' if n > 1 else ''} {words[k]}" for k, n in a.items() if n)
+    if not a.get("as fp32 products"):
+        text += "; nothing is claimed for bf16 as fp32 products, which it did not test"
+    return text + "."
