@@ -300,9 +300,10 @@ def test_the_same_run_twice_counts_one_seed_and_warns(real, tmp_path, capsys):
     assert all(f"| {d} | ddpg+smse_star | 1 | finished | 300/300 | duplicate of {a} (same config and seed) |" in excluded
                for d in (b, c))
     summary_b = json.loads((b / "summary.json").read_text())
-    (b / "summary.json").write_text(json.dumps({**summary_b, "step": 301}))  # trained furthest: kept before the first path
-    runs = load([tmp_path])
-    assert list(runs.ok.run_dir) == [str(b)] and set(runs.duplicates.run_dir) == {str(a), str(c)}
+    (b / "summary.json").write_text(json.dumps({**summary_b, "step": 301}))  # more steps than its eval.csv holds
+    runs = load([tmp_path])  # not the run that trained furthest: a damaged one, left out with its reason
+    assert list(runs.ok.run_dir) == [str(a)] and set(runs.duplicates.run_dir) == {str(c)}
+    assert runs.runs.set_index("run_dir").why_excluded[str(b)] == "damaged: eval.csv ends at step 300, summary.json at 301"
     assert final_stats(runs).n.tolist() == [1]
 
 
@@ -342,3 +343,31 @@ def test_return_vs_T_has_a_tick_per_temperature(synthetic):
         assert [t.get_text() for t in ax.get_xticklabels()] == ts
         assert len(ax.get_xticklabels(minor=True)) == 0
         plt.close(fig)
+
+
+@pytest.mark.parametrize("damage, why", [
+    (lambda d: (d / "eval.csv").write_text((d / "eval.csv").read_text().rsplit("\n", 2)[0] + "\n3000,-15"),
+     "damaged: eval.csv has a row cut short (step 3000)"),
+    (lambda d: (d / "summary.json").write_text('{"status": "fini'), "damaged: summary.json does not parse"),
+    (lambda d: (d / "eval.csv").write_text((d / "eval.csv").read_text().replace("\n3000,", "\n3000,-15.0,0,0,0,0,1#")
+                                           .split("#")[0] + "\n"),
+     "damaged: eval.csv's last return (-15) is not summary.json's final_eval_return (-1300)"),
+    (lambda d: (d / "eval.csv").write_text((d / "eval.csv").read_text().replace("\n2000,", "\n2500,")),
+     "damaged: eval.csv's steps are not the eval_every=1000 schedule of a 3000-step run"),
+    (lambda d: (d / ".hydra" / "config.yaml").write_text("algo: [unclosed"), "damaged: .hydra/config.yaml does not parse"),
+])
+def test_a_damaged_run_is_left_out_of_every_number_with_its_reason(tmp_path, capsys, damage, why):
+    """A finished run whose files disagree (a last eval row cut to "3000,-15", a summary.json cut
+    short, a final return that is not the last row's, an evaluation off the schedule, a config that
+    does not parse) enters no number: the report says which and why, and goes on with the rest."""
+    for seed, final in ((1, -1200.0), (2, -1300.0)):
+        write_run(tmp_path / "sw" / f"s{seed}", algo="ddpg", loss="mse", env="pendulum", env_id="Pendulum-v1",
+                  seed=seed, final=final)
+    damage(tmp_path / "sw" / "s2")
+    out = tmp_path / "rep"
+    write_report([tmp_path / "sw"], out)
+    assert "left out of every number, a file damaged" in capsys.readouterr().err
+    excluded = (out / "runs_not_included.md").read_text()
+    assert str(tmp_path / "sw" / "s2") in excluded and why in excluded, excluded
+    table = (out / "table1_final_return.md").read_text()
+    assert "-1200" in table and "-15" not in table and "-1300" not in table  # seed 1 alone, one seed: no std

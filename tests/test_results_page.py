@@ -20,8 +20,20 @@ MSE = [1500.0, 1700.0, 1900.0, 2100.0, 2300.0]      # mean 1900, std 316.23
 SMSE = [3300.0, 3500.0, 3600.0, 3700.0, 3900.0]     # mean 3600, std 223.61
 
 
+CAMPAIGN_STEPS = {1000: 500_000, 2000: 750_000, 3000: 1_000_000}  # write_run's evaluations, on a 1M-step grid
+
+
 def as_campaign_run(d: Path, precision: str = "fp32") -> Path:
-    """What the recorder writes about where and how a campaign run trained: 1M steps in a pack of 5."""
+    """What the recorder writes about where and how a campaign run trained: 1M steps in a pack of 5,
+    its logs on the grid of its config (evaluations and train rows every 250k steps)."""
+    from test_report import edit_config
+
+    import pandas as pd
+
+    for name in ("eval.csv", "train.csv"):
+        df = pd.read_csv(d / name)
+        df.assign(step=df.step.map(CAMPAIGN_STEPS)).to_csv(d / name, index=False)
+    edit_config(d, lambda c: c.update({"total_steps": 1_000_000, "eval_every": 250_000, "log_every": 250_000}))
     s = json.loads((d / "summary.json").read_text())
     s.update(step=1_000_000, total_steps=1_000_000, precision=precision, members=5,
              segments=[{"from_step": 0, "commit": "a" * 40 + "+dirty", "machine": {"host": "vm", "cpu": "Xeon", "cores": 2},
@@ -123,11 +135,12 @@ def test_a_run_resumed_on_another_cpu_generation_names_both(results, tmp_path):
 
 
 @pytest.mark.parametrize("lacking, label", [((False,), "bf16 (as fp32 products)"), ((True, False), "bf16 (as fp32 products in part)"),
-                                            ((None, False), "bf16 (as fp32 products)"), ((True,), "bf16"), ((None,), "bf16")])
+                                            ((None, False), "bf16 (as fp32 products)"), ((True,), "bf16"),
+                                            ((None,), "bf16 (bf16 instructions not recorded)")])
 def test_a_bf16_run_on_a_cpu_without_bf16_instructions_says_so(results, tmp_path, lacking, label):
     """Where the CPU has no bf16 instructions a bf16 layer multiplies as fp32 (same rounding, another
     kernel): the run table marks a bf16 run with a segment trained so, and the legend says what it
-    means. A segment recorded before machines noted it (None) claims nothing either way."""
+    means. A run whose segments predate that record (None) says so, claiming neither."""
     run = results / "stage1" / "mse_s1"
     s = json.loads((run / "summary.json").read_text())
     s["precision"] = "bf16"
@@ -204,8 +217,8 @@ def test_a_bf16_arm_is_its_own_cell_judged_against_fp32_by_the_parity_rule(resul
     assert (f"| 3600 ± 224 | 3590 ± 263 | -10 [{w.lo:.0f}, {w.hi:.0f}] | -10 [{e.at90.lo:.0f}, {e.at90.hi:.0f}] | ±360 | "
             "-0.3% | bf16 learns as fp32: equivalent within the margin |") in text
     # its scope: the row it tested and how its runs computed (the fixture's machine records nothing)
-    assert "Hopper-v4 ddpg+smse(T=3) [precision=bf16]: 5 runs on a machine whose summary does not record" in text
-    assert "nothing is claimed for bf16 as fp32 products, which it did not test" in text
+    assert "Hopper-v4 ddpg+smse(T=3) [precision=bf16]: 5 runs on machines whose summaries do not record" in text
+    assert "and nothing else" in text
     for seed in (4, 5):
         shutil.rmtree(results / "stage1_bf16" / f"smse_s{seed}")
     report_main([str(results), "--out", str(tmp_path / "out"), "--page", str(page)])

@@ -46,7 +46,7 @@ def write_figures(runs: Runs, out: Path, update_time: Path | None) -> tuple[list
 def write_report(paths: list[Path], out: Path, reps: int = 2000, seed: int = 0, update_time: Path | None = None) -> Path:
     """Read the run directories under ``paths`` and write everything into ``out``; returns report.md."""
     runs = load(paths)
-    warning = runs.duplicate_warning()
+    warning = " ".join(w for w in (runs.damage_warning(), runs.duplicate_warning()) if w)
     if warning:
         print(warning, file=sys.stderr)
     if update_time is not None and not update_time.exists():
@@ -79,6 +79,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--update-time", type=Path, default=None,
                         help="CSV from benchmarks/fig10_update_time.py, drawn as Fig 10")
     args = parser.parse_args(argv)
+    if args.out.exists() and not args.out.is_dir():
+        print(f"error: --out {args.out} is a file; give a folder (it is made if missing).", file=sys.stderr)
+        return 2
+    if args.reps < 1:
+        print(f"error: --reps must be a whole number >= 1 (got {args.reps}); the default is 2000.", file=sys.stderr)
+        return 2
+    if args.page is not None and args.page.is_dir():
+        print(f"error: --page {args.page} is a folder; give the page's file, e.g. docs/results.md.", file=sys.stderr)
+        return 2
     if args.page is not None and len(args.paths) != 1:
         print("error: --page takes one results folder (results/, with a folder per stage); pass just that.",
               file=sys.stderr)

@@ -3,7 +3,9 @@
 # HalfCheetah in ten-thousands; `scale` is the power of ten of its row). mean, std over the seeds.
 
 paper_table1:
-  source: "AsymQ paper, Table 1: average return over 5 seeds, ± one standard deviation, MuJoCo -v3 at 1M steps (Fig 5)"
+  source: >-
+    AsymQ paper, Table 1: average return over 5 seeds, ± one standard deviation, MuJoCo -v3; the budget, 1M steps,
+    is that of its Fig 5 learning curves (conf/env/_mujoco.yaml), not stated beside the table
   steps: 1000000
   # the paper's columns, in its order: (algo, loss)
   methods:
@@ -26,7 +28,9 @@ paper_table1:
     humanoid: {scale: 3, cells: [[1740, 110], [5000, 370], [1370, 170], [5340, 210], [5160, 200], [4850, 280], [5160, 400], [4290, 430], [4950, 470]]}
 
 paper_table4:
-  source: "AsymQ paper, Table 4: MinAtar, DQN and DQN+SMSE with the MinAtar paper's hyperparameters (5M frames), mean ± std over 5 seeds"
+  source: >-
+    AsymQ paper, Table 4: MinAtar, DQN and DQN+SMSE, mean ± std over 5 seeds; the paper says it used the MinAtar
+    paper's hyperparameters and states no budget: 5M frames is the MinAtar paper's protocol
   steps: 5000000
   cells:
     - {env: minatar_breakout, algo: dqn, loss: mse, mean: 17.15, std: 0.94}

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from asymq.recorder import read_summary
+from asymq.recorder import DamagedFile, read_summary
 from asymq.report import stats, stretches
 from asymq.report.iqm import MIN_SEEDS_FOR_INTERVAL, iqm
 from asymq.report.runs import load
@@ -106,7 +106,7 @@ def _finished(runs) -> pd.DataFrame:
     """The finished runs, each with its stage (the name of its run dir's parent), an int seed and its
     three metrics (stats.run_metrics)."""
     ok = runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
-    metrics = [stats.run_metrics(runs.evals[runs.evals.run == r.run], int(r.total_steps or r.step))
+    metrics = [stats.run_metrics(runs.evals[runs.evals.run == r.run], int(r.total_steps if pd.notna(r.total_steps) else r.step))
                for r in ok.itertuples()]
     return ok.assign(**{k: [m[k] for m in metrics] for k in stats.METRICS})
 
@@ -174,10 +174,10 @@ def arithmetic_note(arm: pd.Series, base: pd.Series) -> str:
     """Where two bf16 arms computed differently (one's runs as fp32 products more than the other's), the
     verdict says so: it then compares two kinds of arithmetic as well as two methods."""
     a, b = arm.get("arithmetic"), base.get("arithmetic")
-    if not isinstance(a, dict) or not isinstance(b, dict) or a["as fp32 products"] == b["as fp32 products"]:
+    if not isinstance(a, dict) or not isinstance(b, dict) or a == b:
         return ""
-    return (f" (bf16 arithmetic differs: {b['as fp32 products']} of {base.n} {base.method} runs and "
-            f"{a['as fp32 products']} of {arm.n} {arm.method} runs as fp32 products)")
+    counts = lambda c: ", ".join(f"{n} {kind}" for kind, n in c.items() if n)  # noqa: E731
+    return f" (bf16 arithmetic differs: {base.method} {counts(b)}; {arm.method} {counts(a)})"
 
 
 def _interval(c: dict, d: stats.Difference | None = None, ref: float | None = None) -> str:
@@ -203,8 +203,10 @@ def verdict(lo: float, hi: float, paper: float | None, n: int, short_of: str | N
     stop short of the paper's budget (e.g. "1M of the paper's protocol's 5M steps"); then only the
     direction is judged: a difference measured earlier in training says nothing about the size of the
     paper's."""
-    if paper is None or paper == 0:
-        return f"no paper number; the interval {'excludes' if lo > 0 or hi < 0 else 'holds'} 0"
+    if paper is None:
+        return f"no paper number; the interval {'lies above' if lo > 0 else 'lies below' if hi < 0 else 'holds'} 0"
+    if paper == 0:
+        return f"the paper's difference is 0; the interval {'excludes' if lo > 0 or hi < 0 else 'holds'} it"
     at = f" at {short_of}" if short_of else ""
     side = math.copysign(1, paper)
     if (lo > 0 and side > 0) or (hi < 0 and side < 0):
@@ -263,6 +265,18 @@ def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
     return out
 
 
+def equivalences(base: pd.Series, arm: pd.Series, judge) -> dict[str, str] | None:
+    """The equivalence verdict of each metric (stats.METRICS), each with a margin of ±10% of the
+    reference arm's mean of that metric; None with fewer than MIN_SEEDS_FOR_INTERVAL seeds."""
+    if min(arm.n, base.n) < MIN_SEEDS_FOR_INTERVAL:
+        return None
+    out = {}
+    for k in stats.METRICS:
+        a, b = base[f"m_{k}"], arm[f"m_{k}"]
+        out[k] = judge(stats.equivalence(a, b, stats.EQUIVALENCE_MARGIN * abs(a.mean())))
+    return out
+
+
 def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
     """The paper's headline: each DDPG arm with an asymmetric loss (one critic) against TD3 with MSE
     (two critics, clipped double Q) on the same env and precision, by the equivalence test, once every
@@ -278,7 +292,8 @@ def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         paper = _paper_difference(arm.env, ("ddpg", arm.loss), ("td3", "mse"))
         out.append({**c, "means": (base["mean"], arm["mean"]), "margin": margin, "paper": paper,
                     "tost90": stats.equivalence(base.returns, arm.returns, margin).at90 if c["n"] >= MIN_SEEDS_FOR_INTERVAL else None,
-                    "consistent": consistency(c, paper, None)})
+                    "consistent": consistency(c, paper, None), "standing": f"{standing(base, None)}; {standing(arm, None)}",
+                    "equivalence": equivalences(base, arm, lambda e: stats.equivalence_verdict(e, "TD3"))})
     return out
 
 
@@ -296,6 +311,7 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
         margin = stats.EQUIVALENCE_MARGIN * abs(base["mean"])
         judge = lambda w: parity_verdict(arm.precision, stats.equivalence(base.returns, arm.returns, margin))  # noqa: E731
         c = _versus(arm, base, planned, judge)
+        c["equivalence"] = equivalences(base, arm, lambda e: parity_verdict(arm.precision, e))
         out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]), "margin": margin,
                     "rel": c["diff"] / abs(base["mean"]) if base["mean"] else math.nan,
                     "tost90": stats.equivalence(base.returns, arm.returns, margin).at90 if c["n"] >= MIN_SEEDS_FOR_INTERVAL else None,
@@ -303,15 +319,48 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
     return out
 
 
+def unmatched_ddpg(table: pd.DataFrame) -> str:
+    """A sentence naming the DDPG arms with an asymmetric loss that have no TD3 arm at their precision."""
+    left = [f"{a.env_id} {a.method}" for _, a in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows()
+            if _base(table, a, "td3") is None]
+    return f"Without a TD3 arm at their precision, so not set against one: {', '.join(left)}." if left else ""
+
+
+def untested_bf16(table: pd.DataFrame) -> str:
+    """A sentence naming the bf16 arms whose (env, algo) no parity row measured."""
+    tested = {(a.env, a.algo) for _, a in table[table.precision != "fp32"].iterrows()
+              if not table[(table.env == a.env) & (table.algo == a.algo) & (table.loss == a.loss)
+                           & (table.precision == "fp32")].empty}
+    left = [f"{a.env_id} {a.method}" for _, a in table[table.precision == "bf16"].iterrows() if (a.env, a.algo) not in tested]
+    return ("The bf16 arms whose env and algorithm no parity row measured, trained at bf16 on this row's verdict: "
+            f"{', '.join(left)}; their comparisons are between bf16 arms, and no claim here covers their precision."
+            if left else "")
+
+
 def parity_verdict(precision: str, e: stats.Equivalence) -> str:
     """The parity rule: bf16 learns as fp32 when the equivalence test passes."""
     if e.equivalent:
-        return f"{precision} learns as fp32: equivalent within the margin"
+        side = {1: "above", -1: "below", 0: ""}[e.at95.side()]
+        return f"{precision} learns as fp32: equivalent within the margin" + (
+            f", though {side} fp32 (the 95% interval excludes 0)" if side else "")
     return f"{precision} does not pass: " + stats.equivalence_verdict(e, "fp32").replace("not shown equivalent",
                                                                                          "not shown equivalent to fp32")
 
 
 SIDE = {1: "lies above 0", -1: "lies below 0", 0: "holds 0"}
+
+
+def sparse_windows(runs) -> str:
+    """A sentence naming the envs whose runs hold a single evaluation in the last 10% of training
+    (evaluations far apart, as MinAtar's 100k): there that metric is the final return."""
+    ok, single = _finished(runs), set()
+    for r in ok.itertuples():
+        ev = runs.evals[runs.evals.run == r.run]
+        total = int(r.total_steps if pd.notna(r.total_steps) else r.step)
+        if (ev.step > (1 - stats.LAST_FRACTION) * total).sum() <= 1:
+            single.add(r.env_id)
+    return (f"On {', '.join(sorted(single))} the evaluations are too far apart for the last 10% to hold more than "
+            "the final one: there it is the final return again." if single else "")
 
 
 def direction(d: stats.Difference | None) -> str:
@@ -331,6 +380,14 @@ def disagreements(comps: list[dict]) -> list[str]:
         if other:
             out.append(f"- {c['env_id']}, {c['vs']}: the final return's interval {direction(final)} "
                        f"({_interval(c)}), but for the " + ", and for the ".join(other) + ".")
+        eq = c.get("equivalence")
+        kind = lambda v: v.split(":")[0].split(",")[0]  # noqa: E731 - "equivalent ...", "below TD3", "not shown ..."
+        changed = [k for k in ("last10", "auc") if eq and kind(eq[k]) != kind(eq["final"])]
+        if changed:
+            out.append(f"- {c['env_id']}, {c['vs']}: the equivalence test gives \"{kind(eq['final'])}\" on the final "
+                       "return, but " + ", and ".join(f"\"{kind(eq[k])}\" on the {stats.METRICS[k]}" for k in changed)
+                       + " (each with a margin of ±10% of the reference arm's mean of that metric): the verdict holds for "
+                       "the final return only.")
     return out
 
 
@@ -373,19 +430,23 @@ def short_commit(commit: str | None) -> str:
 def machine_label(m: dict) -> str:
     """A segment's machine as the run table shows it: CPU model, x86 family/model where recorded, cores."""
     ident = f" (family/model {m['cpu_id']})" if m.get("cpu_id") else ""
-    return f"{m.get('cpu', '?')}{ident}, {m.get('cores', '?')} cores"
+    cores = m.get("cores", "?")
+    return f"{m.get('cpu', '?')}{ident}, {cores} core{'' if cores == 1 else 's'}"
 
 
 AS_FP32 = "as fp32 products"  # a bf16 run's segments on a CPU without bf16 instructions (nets.BF16_AS_FP32)
+NOT_RECORDED = "bf16 instructions not recorded"  # segments from before the recorder noted them
 
 
 def precision_label(precision: str, segments: list[dict]) -> str:
     """A run's precision as the run table shows it: a bf16 run that trained on a CPU without bf16
     instructions says so (its bf16 layers multiplied their bf16 operands in fp32), "in part" where
-    another segment recorded a CPU with them. A segment from before machines recorded it claims nothing."""
+    another segment recorded a CPU with them; one whose segments predate the record says that."""
     flags = {g.get("machine", {}).get("bf16_instructions") for g in segments}
-    if precision != "bf16" or False not in flags:
+    if precision != "bf16" or flags == {True}:
         return precision
+    if False not in flags:
+        return f"bf16 ({NOT_RECORDED})"
     return f"bf16 ({AS_FP32}{' in part' if True in flags else ''})"
 
 
@@ -433,7 +494,7 @@ def lost_rows(runs) -> list[list[str]]:
         train, logs = _logs_of(runs, r.run)
         for st in stretches.lost_stretches(train, s, logs):
             to = f"{st.to_step:,}" if st.exact else "unknown" if st.to_step is None else \
-                f"about {steps_label(round(st.to_step, -3))}"
+                f"about {steps_label(round(st.to_step, -3))} or more"
             rows.append([f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}", f"{st.from_step:,}", to,
                          f"{st.lost_s / 3600:.2f}", "recorded" if st.exact else "estimated from the time jump"])
     return rows
@@ -455,6 +516,13 @@ def planned_seeds() -> Planned:
     return {cell: len(s) for cell, s in seeds.items()}
 
 
+def _status(run_dir: Path) -> str | None:
+    try:
+        return (read_summary(run_dir) or {}).get("status")
+    except DamagedFile:
+        return None  # not finished as far as anyone can tell; the page lists it under "Runs left out"
+
+
 def campaign_plan(results: Path) -> list[list[str]]:
     """Per stage of conf/campaign: what it runs (its preset's first comment line), at what precision,
     how many runs, how many of them results/ holds finished, and the paper's numbers for its cells."""
@@ -466,8 +534,7 @@ def campaign_plan(results: Path) -> list[list[str]]:
         comment = " ".join(ln.lstrip("# ") for ln in path.read_text().splitlines()[1:] if ln.startswith("#"))
         what = re.split(r" \(paper Table [14]", comment.split(": ", 1)[-1].split(". ")[0])[0]  # its paper cells have a column
         cells = sorted({(j["env"], j["algo"], j["loss"]) for j in jobs})
-        done = [p for p in (results / stage).glob("*/summary.json")
-                if (read_summary(p.parent) or {}).get("status") == "finished"]
+        done = [p for p in (results / stage).glob("*/summary.json") if _status(p.parent) == "finished"]
         paper = "; ".join(f"{a}+{l}: {_paper(e, paper_of(e, a, l))}" for e, a, l in cells if paper_of(e, a, l))
         precision = ", ".join(sorted({j["precision"] for j in jobs}))
         rows.append([stage, what, precision, str(len(jobs)), str(len(done)), paper or "–"])
@@ -498,7 +565,10 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     rel = lambda p: Path(p).resolve().relative_to(page.parent.resolve()).as_posix()  # noqa: E731
     pub, margin = published(), f"{stats.EQUIVALENCE_MARGIN:.0%}"
     level = f"{stats.LEVEL:.0%}"
-    lines = block("intro", protocol=evaluation_protocol(runs), level=level, margin=margin)
+    excluded = 0 if runs is None else len(runs.excluded) + len(runs.unreadable)
+    left_out = (f"{excluded} run director{'y is' if excluded == 1 else 'ies are'} left out of every number, each with "
+                "its reason under [Runs left out](#runs-left-out)." if excluded else "No run is left out.")
+    lines = block("intro", protocol=evaluation_protocol(runs), level=level, margin=margin, left_out=left_out)
     lines += block("campaign", table=table_md(["stage", "what", "precision", "runs", "finished",
                                                "paper (Table 1 on -v3; Table 4)"], campaign_plan(results)))
     if table.empty:
@@ -528,11 +598,13 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                            short_of="; ".join(short) or "no arm today")
         if matches:
             header = ["env", "difference", "means (TD3 → DDPG)", f"asymq (Welch {level})", "90% interval", "margin", "paper",
-                      "verdict", "the paper's difference"]
+                      "verdict", "the paper's difference", "against the paper (TD3; DDPG)"]
             rows = [[m["env_id"], m["vs"], f"{num(m['means'][0])} → {num(m['means'][1])}", _interval(m),
                      _interval(m, m["tost90"]) if m["tost90"] else "–", f"±{num(m['margin'])}",
-                     "–" if m["paper"] is None else num(m["paper"]), m["verdict"], m["consistent"]] for m in matches]
-            lines += block("one_critic", table=table_md(header, rows), level=level, margin=margin)
+                     "–" if m["paper"] is None else num(m["paper"]), m["verdict"], m["consistent"], m["standing"]]
+                    for m in matches]
+            lines += block("one_critic", table=table_md(header, rows), level=level, margin=margin,
+                           unmatched=unmatched_ddpg(table))
         every = comps + matches + checks
         judged = [c for c in every if c["n"] >= MIN_SEEDS_FOR_INTERVAL]
         if judged:
@@ -540,7 +612,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
             rows = [[c["env_id"], c["vs"], *(_interval(c, c["welch"][k]) for k in stats.METRICS),
                      "; ".join(direction(c["welch"][k]) for k in stats.METRICS)] for c in judged]
             said = disagreements(every)
-            lines += block("metrics", table=table_md(header, rows), level=level,
+            lines += block("metrics", table=table_md(header, rows), level=level, sparse=sparse_windows(runs),
                            disagreements="Where they point another way than the final return:\n\n" + "\n".join(said)
                            if said else "For every judged comparison the three intervals lie on the same side of 0.")
         asym_rows, nearly = loss_asymmetry(runs, table)
@@ -554,7 +626,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                      _interval(c, c["tost90"], ref=c["fp32"][0]) if c["tost90"] else "–", f"±{num(c['margin'])}",
                      f"{c['rel']:+.1%}", c["verdict"]] for c in checks]
             lines += block("precision", table=table_md(header, rows), margin=margin, level=level,
-                           scope=" ".join(precision_scope(c) for c in checks))
+                           scope=" ".join(precision_scope(c) for c in checks), untested=untested_bf16(table))
     kinds = ("curves_", "ebr_", "smse_star_T_", "bias_")  # in the order the section's text names them
     rank = lambda p: next((i for i, k in enumerate(kinds) if p.name.startswith(k)), len(kinds))  # noqa: E731
     figures = sorted((report_dir / "figures").glob("*.png"), key=lambda p: (rank(p), p.name)) \
@@ -567,10 +639,14 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
         texts = [(stage / name).read_text().strip() for name in ("notes.md", STANDING) if (stage / name).exists()]
         if texts:
             lines += [f"## {stage.name}: notes", "", "\n\n".join(texts), ""]
+    if runs is not None and (len(runs.excluded) or runs.unreadable):
+        left = [[r.run_dir, r.why_excluded] for r in runs.excluded.itertuples()] + \
+            [[d, f"damaged: {why}"] for d, why in runs.unreadable]
+        lines += block("left_out", table=table_md(["run", "why"], left))
     if runs is not None and len(runs.ok):
         lost = lost_rows(runs)
         lines += block("lost", table=table_md(["run", "resumed at", "had reached", "retrained h", "how known"], lost)
-                       if lost else "No run lost a stretch.\n")
+                       if lost else template()["no_lost"].template + "\n")
         header = ["run", "seed", "final return", "wall h", "trained h", "retrained h", "stalled h", "env steps/s",
                   "member-steps/s (pack)", "pack size", "precision", "machine", "asymq commit"]
         rows = run_rows(runs)
@@ -585,9 +661,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
 def precision_scope(c: dict) -> str:
     """What a parity verdict covers: its row, and how its bf16 runs computed."""
     a = c.get("arithmetic") or {}
-    words = {"native": "with bf16 instructions", "as fp32 products": "as fp32 products (no bf16 instructions)",
-             "not recorded": "on a machine whose summary does not record its bf16 instructions (the run table names it)"}
-    text = f"{c['what']}: " + ", ".join(f"{n} run{'s' if n > 1 else ''} {words[k]}" for k, n in a.items() if n)
-    if not a.get("as fp32 products"):
-        text += "; nothing is claimed for bf16 as fp32 products, which it did not test"
-    return text + "."
+    words = {"native": "recorded with bf16 instructions", "as fp32 products": "as fp32 products (no bf16 instructions)",
+             "not recorded": "on machines whose summaries do not record their bf16 instructions (the run table names "
+                             "them; the stage's notes say what they had)"}
+    return f"{c['what']}: " + ", ".join(f"{n} run{'s' if n > 1 else ''} {words[k]}" for k, n in a.items() if n) + "."

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +35,15 @@ class Runs:
     evals: pd.DataFrame
     trains: pd.DataFrame
     biases: pd.DataFrame
+    unreadable: list[tuple[str, str]] = field(default_factory=list)  # run dirs whose config does not parse, and why
+
+    def damage_warning(self) -> str | None:
+        """One line naming every run left out because a file of it is damaged."""
+        bad = [(r.run_dir, r.damage) for r in self.runs.itertuples() if isinstance(r.damage, str)] + self.unreadable
+        if not bad:
+            return None
+        return (f"warning: {len(bad)} run director{'y' if len(bad) == 1 else 'ies'} left out of every number, a file "
+                "damaged: " + "; ".join(f"{d} ({why})" for d, why in bad))
 
     @property
     def ok(self) -> pd.DataFrame:
@@ -101,10 +110,54 @@ def whole(v: Any) -> str:
     return _fmt(float(v)) if isinstance(v, numbers.Real) else str(v)
 
 
+class Damaged(ValueError):
+    """A run file the report cannot trust; the message names the file and what is wrong."""
+
+
 def _read_csv(path: Path, run: int) -> pd.DataFrame:
+    """A run's CSV log, whole: every row with every column (a row cut short by a full disk or a
+    kill parses with its last columns empty, so ``time``, the last column, must be there)."""
     if not path.exists() or path.stat().st_size == 0:
         return pd.DataFrame()
-    return pd.read_csv(path).assign(run=run)
+    try:
+        df = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as err:
+        raise Damaged(f"{path.name} does not parse ({str(err).splitlines()[0]})") from None
+    last = df.columns[-1] if len(df.columns) else None
+    if "step" not in df.columns or df.step.isna().any() or (last is not None and df[last].isna().any()):
+        bad = df[df[last].isna()].step.tolist() if last is not None and "step" in df else []
+        raise Damaged(f"{path.name} has a row cut short" + (f" (step {whole(bad[0])})" if bad else ""))
+    return df.assign(run=run)
+
+
+def on_grid(steps: pd.Series, every: int, stride: int, last: int) -> bool:
+    """Whether logged ``steps`` rise and each is a step a schedule of ``every`` is due at (the one
+    that passes a multiple, moving ``stride`` at a time; asymq/schedule.py) or the final step."""
+    s = steps.to_numpy()
+    due = (s >= last) | (s // every > (s - stride) // every)
+    return bool((s[1:] > s[:-1]).all() and due.all() and (s <= last).all())
+
+
+def damage(cfg: dict, summary: dict, evals: pd.DataFrame, trains: pd.DataFrame) -> str | None:
+    """Why a finished run's files cannot be trusted, or None: its CSVs' steps off the schedule its
+    config sets, its last evaluation not at summary.json's step, or its final return not that row's."""
+    total, stride = int(cfg.get("total_steps") or 0), int((cfg.get("env") or {}).get("num_envs") or 1)
+    for name, df, key in (("eval.csv", evals, "eval_every"), ("train.csv", trains, "log_every")):
+        every = cfg.get(key)
+        if len(df) and isinstance(every, int) and every > 0 and total and not on_grid(df.step, every, stride, total):
+            return f"{name}'s steps are not the {key}={every} schedule of a {total}-step run"
+    if summary.get("status") != "finished":
+        return None
+    if not len(evals):
+        return None  # listed as "no evaluation in eval.csv"
+    last = evals.sort_values("step").iloc[-1]
+    if summary.get("step") is not None and int(last.step) != int(summary["step"]):
+        return f"eval.csv ends at step {whole(last.step)}, summary.json at {whole(summary['step'])}"
+    final = summary.get("final_eval_return")
+    if final is not None and not math.isclose(float(final), float(last.return_mean), rel_tol=1e-9, abs_tol=1e-9):
+        return (f"eval.csv's last return ({last.return_mean:g}) is not summary.json's final_eval_return "
+                f"({float(final):g})")
+    return None
 
 
 def _varying(configs: list[dict[str, Any]], keys: list[str]) -> list[str]:
@@ -152,11 +205,27 @@ def _labels(rows: list[dict[str, Any]], configs: list[dict[str, Any]]) -> None:
                 rows[i]["method"] = (f"{base}({inner})" if inner else base) + tail
 
 
-def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any]]:
-    cfg = OmegaConf.to_container(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), resolve=False)
+def _summary(run_dir: Path) -> tuple[dict[str, Any], str | None]:
+    """A run's summary.json and why it cannot be read (or None)."""
+    path = run_dir / "summary.json"
+    if not path.exists():
+        return {"status": "no summary.json"}, None
+    try:
+        s = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return {"status": "damaged summary.json"}, "summary.json does not parse"
+    return (s, None) if isinstance(s, dict) else ({"status": "damaged summary.json"}, "summary.json is no JSON object")
+
+
+def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    try:
+        cfg = OmegaConf.to_container(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), resolve=False)
+        if not isinstance(cfg, dict) or not all(isinstance(cfg.get(k), dict) and "name" in cfg[k] for k in ("algo", "loss", "env")):
+            raise ValueError("no algo, loss and env")
+    except Exception as err:  # noqa: BLE001 - yaml's and OmegaConf's errors have many types
+        raise Damaged(f".hydra/config.yaml does not parse as a run config ({str(err).splitlines()[0]})") from None
     flat = {k: v for k, v in flatten(cfg).items() if k.split(".")[0] not in RUNTIME_KEYS}
-    summary_path = run_dir / "summary.json"
-    s = json.loads(summary_path.read_text()) if summary_path.exists() else {"status": "no summary.json"}
+    s, broken = _summary(run_dir)
     flops = s.get("flops_per_env_step") or {}
     T = cfg.get("loss", {}).get("T")
     row = {"run": i, "run_dir": str(run_dir), "status": s.get("status"), "error": s.get("error"),
@@ -168,8 +237,8 @@ def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any]]:
            "precision": cfg.get("precision", "fp32"),  # configs older than the precision key trained in fp32
            "eval_episodes": cfg.get("eval_episodes"), "eval_epsilon": cfg["algo"].get("eval_epsilon"),
            "flops_estimate": flops.get("paper_estimate"), "flops_counted": flops.get("counted_total"),
-           "group": json.dumps(flat, sort_keys=True, default=str)}
-    return row, flat
+           "group": json.dumps(flat, sort_keys=True, default=str), "damage": broken}
+    return row, flat, cfg
 
 
 def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
@@ -180,29 +249,50 @@ def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
 def load(paths: list[Path]) -> Runs:
     """Read every run directory under ``paths``."""
     dirs = find_run_dirs([Path(p) for p in paths])
-    rows, configs, evals, trains, biases = [], [], [], [], []
+    rows, configs, evals, trains, biases, unreadable = [], [], [], [], [], []
     for i, d in enumerate(dirs):
-        row, flat = _load_one(d, i)
-        evals.append(_read_csv(d / "eval.csv", i))
-        trains.append(_read_csv(d / "train.csv", i))
-        biases.append(_read_csv(d / "bias.csv", i).rename(columns={"method": "bias_method"}))
+        try:
+            row, flat, cfg = _load_one(d, i)
+        except Damaged as err:  # no config to label it by: listed on its own
+            unreadable.append((str(d), str(err)))
+            continue
+        frames = []
+        for name in ("eval.csv", "train.csv", "bias.csv"):
+            try:
+                frames.append(_read_csv(d / name, i))
+            except Damaged as err:
+                row["damage"] = row["damage"] or str(err)
+                frames.append(pd.DataFrame())
+        ev, tr, bi = frames
+        if row["damage"] is None:
+            row["damage"] = damage(cfg, json.loads((d / "summary.json").read_text()) if (d / "summary.json").exists()
+                                   else {}, ev, tr)
+        if row["damage"]:  # nothing of a damaged run enters a number or a curve
+            ev, tr, bi = pd.DataFrame(), pd.DataFrame(), pd.DataFrame()
+        evals.append(ev)
+        trains.append(tr)
+        biases.append(bi.rename(columns={"method": "bias_method"}))
         if row["step"] is None:  # summary.json missing (or without a step): as far as its logs go
             logged = [int(f.step.max()) for f in (evals[-1], trains[-1]) if len(f)]
             row["step"] = max(logged, default=None)
         rows.append(row)
         configs.append(flat)
+    if not rows:
+        raise ReportInputError("no run directory under " + ", ".join(map(str, paths)) + " has a readable "
+                               ".hydra/config.yaml: " + "; ".join(f"{d} ({why})" for d, why in unreadable))
     _labels(rows, configs)
     runs = pd.DataFrame(rows)
     ev = _concat(evals, ["run", "step", "return_mean", "time"])
     last = ev.sort_values("step").groupby("run").last() if len(ev) else pd.DataFrame(columns=["return_mean", "step"])
     runs["final_return"] = runs.run.map(last["return_mean"]).astype(float)
-    runs["included"] = (runs.status == "finished") & runs.final_return.notna()
+    runs["included"] = (runs.status == "finished") & runs.final_return.notna() & runs.damage.isna()
     runs["why_excluded"] = [
-        "" if inc else (f"status {st}" + (f": {err}" if err else "") if st != "finished" else "no evaluation in eval.csv")
-        for inc, st, err in zip(runs.included, runs.status, runs.error)]
+        "" if inc else f"damaged: {dmg}" if isinstance(dmg, str) else
+        (f"status {st}" + (f": {err}" if err else "") if st != "finished" else "no evaluation in eval.csv")
+        for inc, st, err, dmg in zip(runs.included, runs.status, runs.error, runs.damage)]
     _drop_duplicates(runs)
     runs["discrete"] = runs.env_family.isin(DISCRETE_FAMILIES)
-    return Runs(runs, ev, _concat(trains, ["run", "step"]), _concat(biases, ["run", "step"]))
+    return Runs(runs, ev, _concat(trains, ["run", "step"]), _concat(biases, ["run", "step"]), unreadable)
 
 
 def _drop_duplicates(runs: pd.DataFrame) -> None:

@@ -2,10 +2,11 @@
 interval, the equivalence test (TOST) that decides "comparable", and the per-run metrics.
 
 Why Welch (docs/design.md#verdict-statistics): at 5 seeds per arm the percentile bootstrap covers
-the true difference only about 86-88% of the time for a nominal 95%, since a resample of 5 seeds
-understates the spread; Welch's interval holds its level there for normal returns and for arms that
-mix good and failed seeds (``benchmarks/interval_coverage.py``; ``tests/test_stats.py`` requires at
-least 93%). It is closed-form, so the page needs no seed for it.
+the true difference only about 85-90% of the time for a nominal 95%, since a resample of 5 seeds
+understates the spread; Welch's interval holds its level there for normal returns and for arms whose
+seeds fail at similar rates (``benchmarks/interval_coverage.py``; ``tests/test_stats.py`` requires at
+least 93%). Where one arm has failed seeds and the other none, no interval from 5 seeds covers well
+(Welch 81-84%, the bootstrap 65-81%). It is closed-form, so the page needs no seed for it.
 """
 from __future__ import annotations
 

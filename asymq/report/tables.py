@@ -121,8 +121,10 @@ def table1(stats: pd.DataFrame) -> Table | None:
     if cont.empty:
         return None
     return _env_table(_best_per_family(cont), "table1_final_return",
-                      "Table 1 style: final evaluation return, mean ± std (ddof=1) over seeds; best per env in bold, "
-                      f"among cells of {MIN_SEEDS_FOR_INTERVAL} or more seeds", False)
+                      "Table 1 style: final evaluation return, mean ± std (ddof=1) over seeds; where a method ran "
+                      "several T in an env, its cell is the T with the best mean (named beside it), as the paper's "
+                      f"Table 1 reports the best of its grid; best per env in bold, among cells of {MIN_SEEDS_FOR_INTERVAL} "
+                      "or more seeds", False)
 
 
 def table34(stats: pd.DataFrame) -> Table | None:
@@ -207,10 +209,11 @@ def iqm_table(stats: pd.DataFrame, reps: int) -> Table | None:
 
 def excluded_table(runs: Runs) -> Table | None:
     ex = runs.excluded
-    if ex.empty:
+    if ex.empty and not runs.unreadable:
         return None
     rows = [[r.run_dir, r.method, whole(r.seed), str(r.status), f"{whole(r.step)}/{whole(r.total_steps)}",
              r.why_excluded] for r in ex.itertuples()]
-    return Table("runs_not_included", "Runs not included in any number (not finished, no evaluation, or a duplicate "
-                 "of a run counted: same config and seed)",
+    rows += [[d, "?", "?", "?", "?", f"damaged: {why}"] for d, why in runs.unreadable]
+    return Table("runs_not_included", "Runs not included in any number (not finished, no evaluation, a file damaged, "
+                 "or a duplicate of a run counted: same config and seed)",
                  ["run dir", "method", "seed", "status", "step", "why"], rows)
