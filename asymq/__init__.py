@@ -34,6 +34,9 @@ def train_from(overrides: list[str] = (), run_dir=None) -> float | None:
     from asymq.overrides import problem
     from asymq.train import ConfigError, train
 
+    if isinstance(overrides, str):
+        raise ConfigError(f"train_from takes a list of overrides, not one string: write "
+                          f"train_from({overrides.split()!r}).")
     overrides = list(overrides)
     sentence = problem(overrides)  # the CLI's checks: one sentence where Hydra would print its own
     if sentence:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -20,12 +21,17 @@ def main(cfg: DictConfig) -> float | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
+    from asymq.checkpoint import NoSpace
     from asymq.train import ConfigError, FinishedRun, RunFailed, train
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     try:
         [result] = train([cfg], [run_dir], [list(hc.overrides.task)], [hc])
+    except NoSpace as full:  # its summary.json says failed, with the same sentence
+        print(f"error: {full.sentence}; free space and rerun the same command: it resumes from the last checkpoint.",
+              file=sys.stderr)
+        sys.exit(1)
     except FinishedRun as done:
         if hc.mode == RunMode.RUN:
             print(f"error: {done}", file=sys.stderr)
@@ -35,6 +41,7 @@ def main(cfg: DictConfig) -> float | None:
     except ConfigError as err:
         if hc.mode == RunMode.MULTIRUN:
             raise
+        leave_nothing(run_dir)
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     if result is None:
@@ -45,6 +52,23 @@ def main(cfg: DictConfig) -> float | None:
         sys.exit(1)
     log.info("finished: final evaluation return %.2f (%s)", result, run_dir)
     return result
+
+
+def leave_nothing(run_dir: Path) -> None:
+    """After a refused command: remove the run dir Hydra made for it (and its empty parents, up to
+    the current directory) when it holds nothing but Hydra's log and asymq's .hydra/ — no CSV, no
+    summary, no checkpoint, so nothing trained there is lost."""
+    if not run_dir.is_dir() or any(p.name not in ("__main__.log", ".hydra") for p in run_dir.iterdir()):
+        return
+    shutil.rmtree(run_dir, ignore_errors=True)
+    cwd = Path.cwd().resolve()
+    for parent in run_dir.resolve().parents:
+        if parent == cwd or cwd not in parent.parents:
+            break
+        try:
+            parent.rmdir()  # only while empty
+        except OSError:
+            break
 
 
 def print_choices() -> None:

@@ -35,7 +35,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from asymq import checkpoint
-from asymq.recorder import read_summary
+from asymq.recorder import DamagedFile, read_summary
 
 CONF = Path(__file__).parent / "conf" / "campaign"
 STANDING = "standing.md"  # results/<stage>/standing.md: where the unfinished runs stood at the last stop
@@ -122,8 +122,19 @@ def run_dirs(stage_dir: Path) -> list[Path]:
 
 
 def finished(run_dir: Path) -> bool:
-    from asymq.train import finished_run  # the one finished-run policy (asymq.train loads envs and agents: on use)
-    return finished_run(run_dir) is not None
+    from asymq.train import ConfigError, finished_run  # the one finished-run policy (asymq.train loads envs and agents: on use)
+    try:
+        return finished_run(run_dir) is not None
+    except ConfigError:  # a damaged summary.json: not finished; its training refuses it in one sentence
+        return False
+
+
+def summary_of(run_dir: Path) -> dict:
+    """A run dir's summary.json, {} where it has none or it is damaged (for reading where runs stand)."""
+    try:
+        return read_summary(run_dir) or {}
+    except DamagedFile:
+        return {}
 
 
 def copy_small_files(src: Path, dst: Path) -> None:
@@ -149,7 +160,7 @@ def collect(stage_dir: Path, results: Path) -> list[str]:
     copied = []
     for run_dir in run_dirs(stage_dir):
         dst = results / run_dir.name
-        if finished(run_dir) and read_summary(dst) != read_summary(run_dir):
+        if finished(run_dir) and summary_of(dst) != summary_of(run_dir):
             copy_small_files(run_dir, dst)
             copied.append(run_dir.name)
     return copied
@@ -162,7 +173,7 @@ def describe(stage: str, stage_dir: Path) -> str:
         return (f"campaign {stage}: no run dirs at {stage_dir} (a fresh machine or a first launch): "
                 "every run starts at step 0")
     done = [d for d in dirs if finished(d)]
-    resume = {d: (read_summary(d) or {}).get("checkpoint_step") for d in dirs
+    resume = {d: summary_of(d).get("checkpoint_step") for d in dirs
               if d not in done and checkpoint.exists(d)}
     over = [d for d in dirs if d not in done and d not in resume]
     parts = [f"{len(done)} finished (skipped)"]
@@ -176,7 +187,7 @@ def describe(stage: str, stage_dir: Path) -> str:
 
 def _where(run_dir: Path) -> tuple[str, int, int, int | None, float | None]:
     """A run's status, steps done, total steps, the checkpoint a relaunch resumes from, last evaluation."""
-    s = read_summary(run_dir) or {}
+    s = summary_of(run_dir)
     return (s.get("status", "no summary"), s.get("step") or 0, s.get("total_steps") or 0,
             s.get("checkpoint_step") if checkpoint.exists(run_dir) else None, s.get("final_eval_return"))
 

@@ -7,7 +7,9 @@ own ``checkpoint.pt``; a population is resumed by stacking its members' files ag
 """
 from __future__ import annotations
 
+import errno
 import os
+import shutil
 import warnings
 from pathlib import Path
 from typing import Any
@@ -43,17 +45,49 @@ def stack_members(trees: list[Any]) -> Any:
     return first
 
 
+class NoSpace(OSError):
+    """The disk filled while a torch file was written; nothing was replaced and no part is left."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(errno.ENOSPC, f"no space left on device at {path}", str(path))
+        self.sentence = f"no space left on device at {path}"
+
+
+def _write(path: Path, obj: Any) -> Path:
+    """``obj`` into a temporary file beside ``path``, flushed to disk; NoSpace (the temporary file
+    removed) where the disk fills. torch's zip writer reports a full disk as a RuntimeError
+    ("unexpected pos"), which is told apart by the free space left at that moment."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+    except (OSError, RuntimeError) as err:
+        full = (isinstance(err, OSError) and err.errno == errno.ENOSPC) or \
+            shutil.disk_usage(tmp.parent).free < FULL_BELOW_BYTES
+        tmp.unlink(missing_ok=True)
+        if full:
+            raise NoSpace(path) from None
+        raise
+    return tmp
+
+
+FULL_BELOW_BYTES = 1 << 20  # free space under which a failed write is taken for a full disk
+
+
 def save(path: Path, state: dict) -> None:
     """Write ``state`` to ``path`` atomically, keeping the file it replaces as ``PREVIOUS`` beside
     it: a crash at any point leaves a complete checkpoint under one of the two names."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        torch.save(state, f)
-        f.flush()
-        os.fsync(f.fileno())
+    tmp = _write(path, state)
     if path.exists():
         os.replace(path, path.with_name(PREVIOUS))
     os.replace(tmp, path)
+
+
+def save_model(path: Path, state: dict) -> None:
+    """A finished run's model.pt, written atomically: a full disk leaves no truncated file."""
+    os.replace(_write(path, state), path)
 
 
 def load(path: Path) -> dict:

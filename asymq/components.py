@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import sys
 import time
 from contextlib import contextmanager
@@ -32,6 +33,7 @@ from asymq.schedule import AtSteps, EverySteps
 
 log = logging.getLogger("asymq")
 CURRENT_VALUE = ("T", "alpha")  # logged as their value at the end of the interval; the rest as means
+IN_SWEEP = "ASYMQ_IN_SWEEP"  # set by the packed launcher: its jobs' log lines name their run dir
 WARM_UP_BAR = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}, {rate_fmt}, ETA after warm-up{postfix}]"
 
 
@@ -175,6 +177,8 @@ class Evaluation(Component):
     def __call__(self, step: int) -> None:
         self.pop.stop_diverged()
         members = self.pop.living()
+        if not members:  # every member diverged: nothing to evaluate, the loop ends
+            return
         returns, lengths = self.evaluator(self.pop.agent, members)
         for e in members:
             r, recorder = returns[e], self.pop.recorders[e]
@@ -203,16 +207,22 @@ class Progress(Component):
         self.total, self.learning_starts, self.evaluation = total, learning_starts, evaluation
         self.shown, self.warming = step, step < learning_starts
         self.bar: tqdm | None = None  # shown from the first step on
+        dirs = evaluation.pop.run_dirs  # which job a line belongs to, where packs and sweeps log side by side
+        self.name_of_job = "" if len(dirs) == 1 and not os.environ.get(IN_SWEEP) else \
+            f"[{dirs[0].name}{f' +{len(dirs) - 1}' if len(dirs) > 1 else ''}] "
 
     def __call__(self, step: int) -> None:
         if self.bar is None:
             self.since = self.learning_since = (time.time(), self.shown)  # the steps/s and the ETA count from here
+            # smoothing=0: tqdm's rate is (n − initial) / elapsed, so that restarting it when warm-up ends
+            # times the learning steps only (an average with warm-up in it promises hours too few)
             self.bar = tqdm(total=self.total, initial=self.shown, unit="step", disable=not sys.stderr.isatty(),
-                            mininterval=1.0, bar_format=WARM_UP_BAR if self.warming else None)
+                            mininterval=1.0, smoothing=0, bar_format=WARM_UP_BAR if self.warming else None)
         self.bar.update(step - self.shown)
         self.shown = step
         if self.warming and step >= self.learning_starts:
             self.warming, self.learning_since, self.bar.bar_format = False, (time.time(), step), None
+            self.bar.initial, self.bar.start_t = step, time.time()
         if self.evaluation.last is None or self.evaluation.last[0] != step:
             return
         ret = self.evaluation.last[1]
@@ -222,7 +232,7 @@ class Progress(Component):
             learned = (step - self.learning_since[1]) / max(time.time() - self.learning_since[0], 1e-9)
             eta = ("ETA after warm-up" if self.warming or self.learning_since[1] == step
                    else f"ETA {(self.total - step) / max(learned, 1e-9) / 60:.0f} min")
-            log.info("step %d/%d  %.0f steps/s  %s  eval return %.1f", step, self.total, rate, eta, ret)
+            log.info("%sstep %d/%d  %.0f steps/s  %s  eval return %.1f", self.name_of_job, step, self.total, rate, eta, ret)
             self.since = (time.time(), step)
 
     def close(self) -> None:

@@ -1,6 +1,7 @@
 """Compose run configs outside the CLI (tests, benchmarks, populations): the same conf/ tree."""
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 from hydra import compose as hydra_compose
@@ -32,6 +33,25 @@ NOT_EXPERIMENT = {
     "debug": {"dirname", "wandb_group"},
     "launcher": {"dirname", "wandb_group"},
 }
+
+
+NAME_BYTES = 200  # a sweep job's directory name at most (file systems allow 255 bytes a name)
+
+
+def short_dirname(name: str) -> str:
+    """A sweep job's directory name from its overrides (``hydra.job.override_dirname``), kept under
+    the file-system limit: a name longer than NAME_BYTES keeps its start and ends in a hash of the
+    whole, so relaunching the same sweep finds the same directory (the full overrides are in its
+    ``.hydra/overrides.yaml``). Registered as the ``asymq_dirname`` resolver."""
+    raw = name.encode()
+    if len(raw) <= NAME_BYTES:
+        return name
+    digest = hashlib.sha1(raw).hexdigest()[:16]
+    head = raw[:NAME_BYTES - len(digest) - 1].decode(errors="ignore")
+    return f"{head}~{digest}"
+
+
+OmegaConf.register_new_resolver("asymq_dirname", short_dirname, replace=True)
 
 
 def keys_where(use: str) -> tuple[str, ...]:

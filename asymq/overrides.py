@@ -19,12 +19,15 @@ def problem(overrides: list[str]) -> str | None:
 
 
 def check_output_dirs(argv: list[str]) -> str | None:
-    """One sentence when a ``hydra.run.dir``/``hydra.sweep.dir`` on the command line is a file or
-    cannot be created or written (Hydra would fail there with a traceback)."""
+    """One sentence when a ``hydra.run.dir``/``hydra.sweep.dir`` on the command line is empty, is a
+    file, or cannot be created or written (Hydra would fail there with a traceback, or train into
+    the current directory)."""
     for arg in argv:
         key, _, value = arg.lstrip("+").partition("=")
-        if key not in ("hydra.run.dir", "hydra.sweep.dir") or not value or "${" in value:
+        if key not in ("hydra.run.dir", "hydra.sweep.dir") or "${" in value:
             continue
+        if not value.strip():  # an unset shell variable: Hydra would train into the current directory
+            return f"{key}= is empty (an unset shell variable?); give it a directory, or leave {key} out for the default."
         path = Path(value)
         if path.exists() and not path.is_dir():
             return f"{key}={value} is a file, not a directory; choose another {key}."

@@ -19,6 +19,7 @@ during training.
 from __future__ import annotations
 
 import ctypes.util
+import fcntl
 import gc
 import os
 import sys
@@ -61,6 +62,20 @@ VIDEO_FPS = {"atari": 15, "minatar": 15}  # Atari: 60 frames/s shown every 4th (
 
 
 # --- loading a run ---------------------------------------------------------------------------
+def training_now(run_dir: Path) -> bool:
+    """Whether a process holds the run dir's training lock (asymq.train.lock_run_dir)."""
+    path = Path(run_dir) / ".lock"
+    if not path.exists():
+        return False
+    with open(path, "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(handle, fcntl.LOCK_UN)
+    return False
+
+
 def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
     """The run's config (device and seed replaced), a one-member agent with its model.pt, and
     the env spec. ``seed`` seeds the agent's random streams (ε_eval's draws); default the run's.
@@ -75,7 +90,12 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
         hint = f"pass one of the run directories inside it, e.g. {inside[0]}" if inside else \
             "pass a directory that asymq trained into (it holds .hydra/config.yaml and model.pt)"
         raise ConfigError(f"{run_dir} is not an asymq run directory (no .hydra/config.yaml); {hint}.")
+    if seed is not None and not (isinstance(seed, int) and seed >= 0):
+        raise ConfigError(f"seed must be a whole number >= 0 (got {seed}); it seeds the evaluation episodes.")
     model = run_dir / "model.pt"
+    if training_now(run_dir):
+        raise ConfigError(f"{run_dir} is still training (another process holds its lock); play it once it has "
+                          "finished and saved model.pt.")
     if not model.exists():
         try:
             summary = read_summary(run_dir) or {}
@@ -83,7 +103,8 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
             summary = {}
         status = summary.get("status", "unknown")
         fix = (f"it failed ({summary.get('error')}); train it again" if status == "failed" else
-               "rerun its training command to finish it (it resumes from its checkpoint)")
+               "rerun its training command to finish it (it resumes from its checkpoint)" if checkpoint.exists(run_dir)
+               else "rerun its training command to train it (there is no checkpoint to resume from)")
         raise ConfigError(f"{run_dir} has no model.pt (run status: {status}): only a finished run saves one; {fix}.")
     cfg = OmegaConf.load(saved)
     cfg.device = device
@@ -91,8 +112,9 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
     seed = int(cfg.seed) if seed is None else int(seed)
     state, why = checkpoint.try_load(model)
     if why:
-        raise ConfigError(f"{model} cannot be read ({why}); rerun the training command with a fresh "
-                          f"hydra.run.dir to train the model again.")
+        fix = ("rerun its training command: it resumes from the checkpoint beside it and saves model.pt again"
+               if checkpoint.exists(run_dir) else "move it aside and rerun its training command to train the model again")
+        raise ConfigError(f"{model} cannot be read ({why}); {fix}.")
     try:
         spec = envs.spec_of(cfg.env)
         agent = make_agent(cfg, spec, build_loss([cfg.loss]), [seed], dev)

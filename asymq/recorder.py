@@ -31,8 +31,19 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def read_summary(run_dir: Path) -> dict | None:
+    """A run dir's summary.json, or None where it has none; DamagedFile, naming it, where it is no
+    JSON object (cut short by a full disk, edited by hand)."""
     path = Path(run_dir) / "summary.json"
-    return json.loads(path.read_text()) if path.exists() else None
+    if not path.exists():
+        return None
+    try:
+        summary = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DamagedFile(f"{path} is damaged (not JSON: {getattr(err, 'msg', err)}); restore it from a copy, or "
+                          "move it aside to resume from the checkpoint without its record of earlier segments.") from None
+    if not isinstance(summary, dict):
+        raise DamagedFile(f"{path} is damaged (not a JSON object); restore it from a copy, or move it aside.")
+    return summary
 
 
 def versions() -> dict[str, str]:
@@ -161,6 +172,33 @@ class DamagedFile(ValueError):
     """A run file that cannot be resumed safely; the message names it and the fix."""
 
 
+class WandbUnreachable(ValueError):
+    """wandb.mode=online without a key, or without a W&B server that answers; the message says how to go offline."""
+
+
+WANDB_INIT_TIMEOUT_S = 20.0  # how long an online run waits for the W&B server before it gives up (wandb's own: 90)
+GO_OFFLINE = ("train with wandb.mode=offline (no account or network needed) and upload later with "
+              "`wandb sync <run_dir>/wandb/offline-run-*`.")
+
+
+def wandb_key_problem(mode: str) -> str | None:
+    """One sentence when wandb.mode=online has no API key to log in with (WANDB_API_KEY, or the
+    ~/.netrc entry `wandb login` writes for the W&B host), checked before anything is built."""
+    if mode != "online" or os.environ.get("WANDB_API_KEY"):
+        return None
+    import netrc
+    from urllib.parse import urlparse
+
+    host = urlparse(os.environ.get("WANDB_BASE_URL", "https://api.wandb.ai")).hostname or "api.wandb.ai"
+    try:
+        entry = netrc.netrc(os.environ.get("NETRC")).authenticators(host)
+    except (FileNotFoundError, netrc.NetrcParseError, OSError):
+        entry = None
+    if entry and entry[2]:
+        return None
+    return f"wandb.mode=online needs a W&B API key (WANDB_API_KEY, or `wandb login`) and none is set; {GO_OFFLINE}"
+
+
 class CsvLog:
     """Append-only CSV with a fixed header. On resume it holds exactly the rows up to the resume
     step: restored from the checkpoint's copy when there is one (repairing a damaged file), else
@@ -279,15 +317,24 @@ class Recorder:
         if cfg["mode"] == "disabled":
             return None
         import wandb
+        for var in ("WANDB_MODE", "WANDB_API_KEY"):  # set but empty (an unset shell variable): wandb would refuse its settings
+            if os.environ.get(var) == "":
+                del os.environ[var]
         logged = {(p, row["step"]) for row in wandb_history(self.run_dir) if "step" in row
                   for p in self.logs if any(k.startswith(p + "/") for k in row)} if resume_step else set()
         info = self.info
-        run = wandb.init(
-            project=cfg["project"], entity=cfg.get("entity"), mode=cfg["mode"], dir=str(self.run_dir),
-            id=wandb_run_id(self.run_dir), resume="allow",
-            name=self.run_dir.name, group=group, job_type=f"{info['algo']}+{info['loss']}",
-            tags=[info["env"], info["algo"], info["loss"]], config=config, reinit="create_new",
-            settings=wandb.Settings(console="off", quiet=True))
+        try:
+            run = wandb.init(
+                project=cfg["project"], entity=cfg.get("entity"), mode=cfg["mode"], dir=str(self.run_dir),
+                id=wandb_run_id(self.run_dir), resume="allow",
+                name=self.run_dir.name, group=group, job_type=f"{info['algo']}+{info['loss']}",
+                tags=[info["env"], info["algo"], info["loss"]], config=config, reinit="create_new",
+                settings=wandb.Settings(console="off", quiet=True, init_timeout=WANDB_INIT_TIMEOUT_S))
+        except Exception as err:  # noqa: BLE001 - wandb raises CommError, UsageError, AuthenticationError, ...
+            if cfg["mode"] != "online":
+                raise
+            raise WandbUnreachable(f"wandb.mode=online could not start a W&B run within {WANDB_INIT_TIMEOUT_S:.0f} s "
+                                   f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}); {GO_OFFLINE}") from None
         run.define_metric("step")
         for prefix in (*self.logs, "video"):  # W&B keys: <prefix>/<column>, against "step"
             run.define_metric(f"{prefix}/*", step_metric="step")

@@ -28,7 +28,8 @@ from asymq.agents.base import Agent
 from asymq.buffer import ReplayBuffer
 from asymq.losses import CriticLoss, MixedLoss
 from asymq.nets import PRECISIONS, set_precision
-from asymq.recorder import EMULATED_BF16, DamagedFile, Recorder, cpu_name, native_bf16, read_summary
+from asymq.recorder import (EMULATED_BF16, DamagedFile, Recorder, WandbUnreachable, cpu_name, native_bf16, read_summary,
+                             wandb_key_problem)
 from asymq.trainer import Trainer
 
 log = logging.getLogger("asymq")
@@ -67,7 +68,10 @@ class RunFailed(RuntimeError):
 
 def finished_run(run_dir: Path) -> FinishedRun | None:
     """The FinishedRun that ``run_dir`` holds, or None."""
-    summary = read_summary(Path(run_dir))
+    try:
+        summary = read_summary(Path(run_dir))
+    except DamagedFile as err:
+        raise ConfigError(str(err)) from None
     if summary and summary.get("status") == "finished":
         return FinishedRun(Path(run_dir), summary.get("final_eval_return"))
     return None
@@ -178,7 +182,12 @@ def declared_types(cls: type) -> dict[str, object]:
 def fits(value: object, hint: object) -> bool:
     """Whether a config value is of an annotated type; types a config cannot hold pass unchecked."""
     if hint is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            return False
+        try:
+            return not math.isnan(float(value))
+        except OverflowError:  # a whole number past float's range (1e308)
+            return False
     if hint is int:
         return isinstance(value, int) and not isinstance(value, bool)
     if hint in (bool, type(None)):
@@ -252,6 +261,9 @@ def validate(cfg: DictConfig) -> None:
         raise ConfigError(f"precision must be {' or '.join(PRECISIONS)} (got {cfg.precision}).")
     if cfg.wandb.mode not in ("disabled", "offline", "online"):
         raise ConfigError(f"wandb.mode must be disabled, offline or online (got {cfg.wandb.mode}).")
+    sentence = wandb_key_problem(cfg.wandb.mode)
+    if sentence:
+        raise ConfigError(sentence)
     resolve_device(cfg.device)
 
 
@@ -304,7 +316,14 @@ def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
         raise done
     saved = run_dir / ".hydra" / "config.yaml"
     if saved.exists():
-        old, new = (OmegaConf.to_container(c, resolve=True) for c in (OmegaConf.load(saved), cfg))
+        try:
+            old = OmegaConf.to_container(OmegaConf.load(saved), resolve=True)
+            assert isinstance(old, dict)
+        except Exception as err:  # noqa: BLE001 - yaml's and OmegaConf's errors have many types
+            raise ConfigError(f"{saved} is damaged ({str(err).splitlines()[0] or type(err).__name__}); it records the "
+                              "settings a resume must match: restore it from a copy, or choose another "
+                              "hydra.run.dir.") from None
+        new = OmegaConf.to_container(cfg, resolve=True)
         for key in keys_where("resume"):
             old.pop(key, None), new.pop(key, None)
         diff = config_diff(old, new)
@@ -496,8 +515,16 @@ def _train_locked(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[
     step = int(states[0]["step"]) if states else 0
 
     spec = envs.spec_of(cfg.env)
+    if (spec.n_actions is not None) != (cfg.env.actions == "discrete"):
+        kind = "discrete" if spec.n_actions is not None else "continuous"
+        raise ConfigError(f"env.id={cfg.env.id} has {kind} actions, but env={cfg.env.name} is configured for "
+                          f"{cfg.env.actions} ones; choose that env's own config (env=NAME) instead of setting env.id.")
     agent = make_agent(cfg, spec, build_loss([c.loss for c in cfgs]), seeds, device)
-    buffer = make_buffer(cfg, spec, len(seeds), device)
+    try:
+        buffer = make_buffer(cfg, spec, len(seeds), device)
+    except ValueError as err:  # a capacity too small for one transition (algo.buffer_size)
+        raise ConfigError(f"algo.buffer_size={cfg.algo.buffer_size} holds too few transitions ({err}); "
+                          "raise algo.buffer_size.") from None
     try:
         more_logs = {"bias": bias.COLUMNS} if int(cfg.bias.points) else {}
         recorders = [Recorder(d, member_info(c, device, len(cfgs)), agent.extra_metrics, step,
@@ -505,7 +532,7 @@ def _train_locked(cfgs: list[DictConfig], run_dirs: list[Path], overrides: list[
                               OmegaConf.to_container(c, resolve=True), more_logs,
                               saved_files=states[i].get("files") if states else None)
                      for i, (c, d) in enumerate(zip(cfgs, run_dirs))]
-    except DamagedFile as err:
+    except (DamagedFile, WandbUnreachable) as err:
         raise ConfigError(str(err)) from None
     trainer = Trainer(cfg, agent, buffer, recorders, run_dirs, seeds,
                       resume_command(run_dirs, overrides, hydra_cfgs[0] if hydra_cfgs else None), step)

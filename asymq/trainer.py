@@ -18,7 +18,6 @@ from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
 
 from asymq import checkpoint, envs, seeding
@@ -113,12 +112,13 @@ class Trainer:
                 self.step = t + self.N
                 # Log, evaluate, show progress, measure bias, checkpoint: whichever is due.
                 for component in self.components:
-                    if component.due(self.step):
+                    if self.pop.alive.any() and component.due(self.step):  # one may stop the last member
                         component(self.step)
         except BaseException as err:
+            why = err.sentence if isinstance(err, checkpoint.NoSpace) else f"{type(err).__name__} at step {self.step}: {err}"
             for e in self.pop.living():
                 if self.pop.recorders[e].summary["status"] == "running":
-                    self.pop.recorders[e].finish("failed", f"{type(err).__name__} at step {self.step}: {err}")
+                    self.pop.recorders[e].finish("failed", why)
             raise
         finally:
             signals.restore()
@@ -204,7 +204,15 @@ class Trainer:
             if not self.pop.alive[e]:
                 results.append(None)
                 continue
-            torch.save(checkpoint.member_slice(model, e), self.pop.run_dirs[e] / "model.pt")
+            try:
+                checkpoint.save_model(self.pop.run_dirs[e] / "model.pt", checkpoint.member_slice(model, e))
+            except checkpoint.NoSpace as err:  # the checkpoint stays: rerunning the command finishes the run
+                again = ("it resumes from its last checkpoint and saves model.pt" if checkpoint.exists(self.pop.run_dirs[e])
+                         else "it trains the run again (it had no checkpoint)")
+                recorder.finish("failed", f"{err.sentence}; free space and rerun the same command: {again}")
+                log.error("%s", recorder.summary["error"])
+                results.append(None)
+                continue
             checkpoint.remove(self.pop.run_dirs[e])
             recorder.finish("finished")
             results.append(recorder.summary["final_eval_return"])

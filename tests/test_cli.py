@@ -47,6 +47,13 @@ from conftest import SHORT, SMALL_NETS, cli, summary, wandb_records
     (["env.max_episode_steps=100"], "env.max_episode_steps is an optional key that env=hopper does not set; "
                                     "add it with +env.max_episode_steps=VALUE."),
     (["sweep=null"], "sweep=null names no sweep config; leave sweep out (or write ~sweep) for none."),
+    (["algo.hidden=[]"], "algo.hidden=[] leaves the networks linear"),          # not a linear critic
+    (["algo.hidden=[0]"], "algo.hidden must list layer widths, each a whole number >= 1 (got [0])"),
+    (["algo.hidden=[-5]"], "algo.hidden must list layer widths, each a whole number >= 1 (got [-5])"),
+    (["algo.buffer_size=1"], "algo.buffer_size=1 holds too few transitions"),
+    ([f"loss.T={'9' * 401}"], "loss.T must be a number or null"),             # past float's range
+    (["env=pendulum", "env.id=CartPole-v1"], "env.id=CartPole-v1 has discrete actions, but env=pendulum"),
+    (["hydra.run.dir="], "hydra.run.dir= is empty (an unset shell variable?)"),  # would train into the cwd
 ])
 def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
     if "device=cuda" in overrides and __import__("torch").cuda.is_available():

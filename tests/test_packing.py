@@ -31,6 +31,8 @@ def test_packed_sweep_equals_basic_sweep(tmp_path):
                  cwd=tmp_path)
     assert packed.returncode == 0, packed.stdout[-2000:] + packed.stderr[-2000:]
     assert "pack 0: #0, #1 (2 members)" in packed.stdout + packed.stderr  # 2 processes: 2 packs of 2 side by side
+    progress = [ln for ln in (packed.stdout + packed.stderr).splitlines() if "eval return" in ln]
+    assert progress and all("] step " in ln and " +1] " in ln for ln in progress)  # each names its pack: [run +1]
     basic = cli("-m", f"hydra.sweep.dir={tmp_path / 'bs'}", *args, cwd=tmp_path)
     assert basic.returncode == 0, basic.stderr[-2000:]
     pk, bs = run_dirs(tmp_path / "pk"), run_dirs(tmp_path / "bs")

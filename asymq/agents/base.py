@@ -95,8 +95,14 @@ class Agent(nn.Module):
     @classmethod
     def check(cls, *, num_critics: int, target: str, policy_frequency: int, batch_size: int, gamma: float,
               tau: float, lr: float, utd: float, learning_starts: int, buffer_size: int, n_step: int,
-              **rest: object) -> None:
+              hidden: list[int], **rest: object) -> None:
         """Raise ValueError with one sentence naming the fix for invalid hyperparameters."""
+        if not (isinstance(hidden, list) and all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden)):
+            raise ValueError(f"algo.hidden must list layer widths, each a whole number >= 1 (got {hidden}); "
+                             f"e.g. algo.hidden=[256,256].")
+        if not hidden and rest.get("torso", "mlp") == "mlp":  # a conv torso (MinAtar, Atari) may feed the head directly
+            raise ValueError("algo.hidden=[] leaves the networks linear (an MLP without a hidden layer); give one or "
+                             "more layer widths, e.g. algo.hidden=[256,256].")
         if not num_critics >= 1:
             raise ValueError(f"algo.num_critics must be >= 1 (got {num_critics}).")
         if target not in cls.valid_targets():

@@ -60,7 +60,7 @@ class DQNAgent(Agent):
     @classmethod
     def check(cls, *, optimizer: str, target_every: int, eps_start: float, eps_end: float, eps_decay_steps: int,
               eval_epsilon: float, torso: str, **rest: object) -> None:
-        super().check(**rest)
+        super().check(torso=torso, **rest)  # the base's hidden check lets a conv torso feed the head directly
         if optimizer not in ("adam", "rmsprop"):
             raise ValueError(f"algo.optimizer must be adam or rmsprop (centered, the MinAtar paper's) (got {optimizer}).")
         if torso not in ("mlp", "minatar", "nature"):

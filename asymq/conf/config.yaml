@@ -11,6 +11,7 @@ defaults:
   - sweep: null             # sweep=NAME runs a preset of conf/sweep/ (the paper's sweeps)
   - campaign: null          # campaign=STAGE: a stage of the results campaign (conf/campaign/, scripts/campaign.sh)
   - debug: null             # debug=tiny: a run of seconds, to try things (conf/debug/)
+  - override hydra/sweeper: union   # every --multirun: checks every job before the first starts
 
 seed: 1
 device: auto              # auto | cpu | cuda
@@ -66,7 +67,7 @@ hydra:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}_${loss.name}_${env.name}_s${seed}
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.override_dirname}   # named from the overrides, never a job number
+    subdir: ${asymq_dirname:${hydra.job.override_dirname}}   # named from the overrides (shortened past 200 bytes)
   job:
     config:
       override_dirname:

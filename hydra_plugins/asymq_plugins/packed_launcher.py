@@ -24,6 +24,7 @@ import math
 import os
 import pickle
 import signal
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,11 +171,9 @@ def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[Li
 def skip_finished(jobs: List[Job]) -> Tuple[List[Job], Dict[int, JobReturn]]:
     """The jobs still to train, and COMPLETED returns for those whose run dir holds a finished run
     (a relaunched sweep): they are left out before packing, so the rest fill the cores."""
-    from asymq.train import finished_run
-
     todo, done = [], {}
     for job in jobs:
-        finished = finished_run(Path(job.run_dir))
+        finished = _finished(Path(job.run_dir))
         if finished:
             log.info("#%d: %s", job.idx, finished.skipping)
             done[job.idx] = _job_return(job, JobStatus.COMPLETED, finished.final_return)
@@ -204,14 +203,28 @@ def _job_return(job: Job, status: JobStatus, value: Any) -> JobReturn:
     return ret
 
 
+def _finished(run_dir: Path) -> Any:
+    """The run dir's FinishedRun, or None; None too where its files are damaged, so that the job
+    trains and ``train`` refuses it in one sentence (logged as that pack's error)."""
+    from asymq.train import ConfigError, finished_run
+
+    try:
+        return finished_run(run_dir)
+    except ConfigError:
+        return None
+
+
 def _resume_step(run_dir: Path) -> Optional[int]:
-    """The step a run dir's checkpoint is at (None: it has none), from its summary."""
+    """The step a run dir's checkpoint is at (None: it has none), from its summary (-1: unknown)."""
     from asymq import checkpoint
-    from asymq.recorder import read_summary
+    from asymq.recorder import DamagedFile, read_summary
 
     if not checkpoint.exists(run_dir):
         return None
-    summary = read_summary(run_dir) or {}
+    try:
+        summary = read_summary(run_dir) or {}
+    except DamagedFile:
+        return -1
     return summary.get("checkpoint_step", -1)
 
 
@@ -235,14 +248,14 @@ def run_pack(pack: List[Job]) -> List[JobReturn]:
     """Train the jobs of one pack as populations and return their JobReturns in pack order.
     Jobs whose run directory holds a finished run are skipped (a relaunched sweep); the rest
     train as one population per checkpoint step (normally all resume from the same step)."""
-    from asymq.train import ConfigError, RunFailed, finished_run, train
+    from asymq.train import ConfigError, RunFailed, train
 
     setup_globals()
     returns: Dict[int, JobReturn] = {}
     todo: Dict[Optional[int], List[Job]] = {}
     for job in pack:
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
-        done = finished_run(Path(job.run_dir))
+        done = _finished(Path(job.run_dir))
         if done:
             log.info("#%d: %s", job.idx, done.skipping)
             returns[job.idx] = _job_return(job, JobStatus.COMPLETED, done.final_return)
@@ -317,8 +330,13 @@ class PackedLauncher(Launcher):
         return jobs
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
+        if self.max_members < 1:  # before anything is composed or started
+            print(f"error: hydra.launcher.max_members must be a whole number >= 1 (got {self.max_members}); it is "
+                  "the most runs one process trains as a population.", file=sys.stderr)
+            sys.exit(2)
         setup_globals()
         assert self.config is not None
+        os.environ["ASYMQ_IN_SWEEP"] = "1"  # asymq.components.IN_SWEEP: progress lines name their run dir
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         threads = int(OmegaConf.select(self.config, "threads", default=1) or 1)
@@ -420,14 +438,17 @@ def split_due(running: Dict[Any, Tuple[List[Job], float]]) -> Any:
     the one with the most steps left, if it has two or more members, has logged since its process
     started (its summary.json is newer than the start and past its resume step) and has at least
     RESPLIT_MIN_LEFT of its total_steps left. None: none is worth a checkpoint and restart."""
-    from asymq.recorder import read_summary
+    from asymq.recorder import DamagedFile, read_summary
 
     best, most = None, -1
     for key, (pack, started) in running.items():
         if len(pack) < 2:
             continue
         path = Path(pack[0].run_dir) / "summary.json"
-        summary = read_summary(path.parent) if path.exists() and path.stat().st_mtime >= started else None
+        try:
+            summary = read_summary(path.parent) if path.exists() and path.stat().st_mtime >= started else None
+        except DamagedFile:
+            summary = None
         if not summary or summary.get("status") != "running":
             continue
         step, total = int(summary.get("step") or 0), int(pack[0].config.total_steps)

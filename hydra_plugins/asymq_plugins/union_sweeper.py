@@ -10,12 +10,16 @@ over a temperature grid.
           - {algo: ddpg, loss: smse, loss.T: "3,5,10,20,50"}
 
 Precedence per key: ``params`` < a grid < the command line (``sweep=table1 seed=1`` runs one
-seed). Jobs that two grids both produce run once. Everything else is Hydra's basic sweeper.
+seed). Jobs that two grids both produce run once. It is the sweeper of every ``--multirun``
+(conf/config.yaml): before the first job starts it composes every job's config and checks it as a
+lone run would be (``asymq.train.validate``), so a bad value is one sentence naming its job, not an
+error after the good jobs trained. Everything else is Hydra's basic sweeper.
 """
 # No "from __future__ import annotations": Hydra executes plugin modules outside sys.modules,
 # where dataclasses cannot resolve string annotations.
 
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +45,29 @@ class UnionSweeperConf:
 ConfigStore.instance().store(group="hydra/sweeper", name="union", node=UnionSweeperConf, provider="asymq")
 
 
+def check_jobs(jobs: List[List[str]], arguments: List[str], load: Any) -> Optional[str]:
+    """One sentence for the first job of the sweep whose config asymq refuses (or that does not
+    compose), or for a sweep of no jobs; None when every job may start. ``load(overrides)``
+    composes a job's config, as the launcher will."""
+    if not jobs:
+        return (f"this sweep has no jobs ({' '.join(arguments) or 'no overrides'}): a swept value is empty, as in "
+                "seed=range(1,1); give every swept key at least one value.")
+    from omegaconf import open_dict
+
+    from asymq.train import ConfigError, validate  # imports torch: only once a sweep is about to run
+    for i, job in enumerate(jobs):
+        try:
+            cfg = load(list(job))
+            with open_dict(cfg):
+                cfg.pop("hydra", None)
+            validate(cfg)
+        except ConfigError as err:
+            return f"job #{i} ({' '.join(job)}): {err} Nothing has started."
+        except Exception as err:  # noqa: BLE001 - Hydra's and OmegaConf's composition errors have many types
+            return f"job #{i} ({' '.join(job)}) does not compose: {str(err).splitlines()[0]} Nothing has started."
+    return None
+
+
 def _as_overrides(entries: Optional[Dict[str, Any]]) -> List[str]:
     return [f"{k}={'null' if v is None else v}" for k, v in (entries or {}).items()]
 
@@ -58,6 +85,8 @@ def expand(shared: Optional[Dict[str, Any]], grids: List[Dict[str, Any]], argume
         for job in BasicSweeper.split_arguments(merged, None)[0]:
             if job not in jobs:
                 jobs.append(job)
+            elif not grids:  # one grid naming a job twice (seed=1,1): the same run, trained once
+                log.warning("%s is the same job twice; it runs once", " ".join(job))
     return jobs
 
 
@@ -71,6 +100,11 @@ class UnionSweeper(BasicSweeper):
         assert self.config is not None and self.launcher is not None
         parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
         jobs = expand(self.shared, self.grids, arguments, parser)
+        loader = self.hydra_context.config_loader
+        sentence = check_jobs(jobs, arguments, lambda job: loader.load_sweep_config(self.config, job))
+        if sentence:
+            print(f"error: {sentence}", file=sys.stderr)
+            sys.exit(2)
         size = self.max_batch_size or len(jobs) or 1
         self.overrides = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         sweep_dir = Path(self.config.hydra.sweep.dir)
