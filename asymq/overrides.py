@@ -22,6 +22,18 @@ def check_output_dirs(argv: list[str]) -> str | None:
     """One sentence when a ``hydra.run.dir``/``hydra.sweep.dir`` on the command line is empty, is a
     file, or cannot be created or written (Hydra would fail there with a traceback, or train into
     the current directory)."""
+    made: list[Path] = []  # the dirs made here, removed again when a later one is refused
+    sentence = _output_dir_problem(argv, made)
+    if sentence:
+        for path in reversed(made):
+            try:
+                path.rmdir()
+            except OSError:
+                pass
+    return sentence
+
+
+def _output_dir_problem(argv: list[str], made: list[Path]) -> str | None:
     for arg in argv:
         key, _, value = arg.lstrip("+").partition("=")
         if key not in ("hydra.run.dir", "hydra.sweep.dir") or "${" in value:
@@ -32,7 +44,9 @@ def check_output_dirs(argv: list[str]) -> str | None:
         if path.exists() and not path.is_dir():
             return f"{key}={value} is a file, not a directory; choose another {key}."
         try:
+            missing = [p for p in (path, *path.parents) if not p.exists()]
             path.mkdir(parents=True, exist_ok=True)
+            made += reversed(missing)  # outermost first, so the innermost is removed first
         except OSError as err:
             return f"{key}={value} cannot be created ({err.strerror}); choose a {key} you can write to."
         if not os.access(path, os.W_OK | os.X_OK):

@@ -65,6 +65,7 @@ def test_bad_input_fails_fast_with_one_sentence(overrides, words, tmp_path):
     made = [p.name for pattern in ("train.csv", "eval.csv", "summary.json", "*.pt", "wandb")
             for p in (tmp_path / "run").glob(pattern)]
     assert not made and "steps/s" not in out.stderr
+    assert not (tmp_path / "run").exists()  # a refused command leaves no run dir behind, not even its log
 
 
 def test_help_lists_each_groups_choices_without_the_private_bases_then_the_config(tmp_path):

@@ -371,3 +371,22 @@ def test_a_damaged_run_is_left_out_of_every_number_with_its_reason(tmp_path, cap
     assert str(tmp_path / "sw" / "s2") in excluded and why in excluded, excluded
     table = (out / "table1_final_return.md").read_text()
     assert "-1200" in table and "-15" not in table and "-1300" not in table  # seed 1 alone, one seed: no std
+
+
+def test_bad_report_arguments_are_one_sentence(tmp_path, capsys):
+    (tmp_path / "afile").write_text("")
+    assert main([str(tmp_path), "--out", str(tmp_path / "afile")]) == 2
+    assert main([str(tmp_path), "--out", str(tmp_path / "rep"), "--reps", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--out " in err and "is a file; give a folder" in err and "--reps must be a whole number >= 1 (got 0)" in err
+
+
+def test_table1_says_it_picks_the_best_t(tmp_path):
+    for T in (3.0, 5.0):
+        for seed in (1, 2, 3):
+            write_run(tmp_path / f"T{T}_{seed}", algo="ddpg", loss="smse", env="hopper", env_id="Hopper-v4", T=T,
+                      seed=seed, final=1000.0 * T + seed)
+    from asymq.report.tables import table1
+
+    caption = table1(final_stats(load([tmp_path]))).caption
+    assert "its cell is the T with the best mean (named beside it)" in caption

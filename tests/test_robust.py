@@ -152,3 +152,15 @@ def test_wandb_online_with_a_key_but_no_server_gives_up_within_its_bound(tmp_pat
     out = _online(tmp_path, WANDB_API_KEY="a" * 40, WANDB_BASE_URL="http://127.0.0.1:9")
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert f"could not start a W&B run within {WANDB_INIT_TIMEOUT_S:.0f} s" in out.stderr and "wandb.mode=offline" in out.stderr
+
+
+def test_packed_launcher_refuses_max_members_0_and_runs_a_job_named_twice_once(tmp_path):
+    out = cli("-m", f"hydra.sweep.dir={tmp_path / 'sw'}", "debug=tiny", "launcher=packed", "hydra.launcher.max_members=0",
+              cwd=tmp_path, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert "hydra.launcher.max_members must be a whole number >= 1 (got 0)" in out.stderr
+    twice = cli("-m", f"hydra.sweep.dir={tmp_path / 'tw'}", "debug=tiny", "launcher=packed", "seed=1,1", cwd=tmp_path,
+                timeout=120)
+    assert twice.returncode == 0, twice.stderr[-2000:]
+    assert "seed=1 is the same job twice; it runs once" in twice.stdout + twice.stderr  # not "another process is training"
+    assert [p.parent.name for p in (tmp_path / "tw").glob("*/summary.json")] == ["seed=1"]
