@@ -164,3 +164,28 @@ def test_packed_launcher_refuses_max_members_0_and_runs_a_job_named_twice_once(t
     assert twice.returncode == 0, twice.stderr[-2000:]
     assert "seed=1 is the same job twice; it runs once" in twice.stdout + twice.stderr  # not "another process is training"
     assert [p.parent.name for p in (tmp_path / "tw").glob("*/summary.json")] == ["seed=1"]
+
+
+def test_the_progress_bar_times_the_learning_steps_only(monkeypatch):
+    """Warm-up steps are random actions, far faster than learning ones: the bar's ETA after warm-up
+    counts the learning steps alone (1000 in 10 s, 8000 left: 80 s), not an average with warm-up in it."""
+    import sys
+    import types
+
+    import tqdm.std
+
+    from asymq import components
+
+    clock = [0.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: clock[0])
+    monkeypatch.setattr(components.time, "time", lambda: clock[0])
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    evaluation = types.SimpleNamespace(pop=types.SimpleNamespace(run_dirs=[Path("run")]), last=None)
+    bar = components.Progress(0, 10_000, 1000, evaluation)
+    bar(1)
+    clock[0] = 1.0
+    bar(1000)        # warm-up: 1000 steps in 1 s
+    clock[0] = 11.0
+    bar(2000)        # learning: 1000 steps in 10 s
+    assert "<01:20" in str(bar.bar)  # tqdm's "elapsed<remaining"
+    bar.close()
