@@ -71,6 +71,11 @@ def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp
     assert (f"| 1700 [1293, 2107] | 1700 [{b.lo:.0f}, {b.hi:.0f}] | 1900 → 3600 | 1720 | reproduced | consistent with "
             "the paper | 1900 of 1870 (102%); 3600 of 3590 (100%) |") in text   # paper: 3590 − 1870
     assert "| Hopper-v4 | ddpg+mse | stage1 | 1500 | 1700 | 1900 | 2100 | 2300 |" in text  # every seed's return
+    # Table 1 in the paper's layout: Hopper's row in its units (×10³), asymq beside the paper, "–" without runs
+    row = next(line for line in text.split("## Table 1")[1].splitlines() if line.startswith("| Hopper-v4 (×10³) |"))
+    assert row.startswith("| Hopper-v4 (×10³) | 1.90 ± 0.32 (paper 1.87 ± 0.33) | – (paper 3.23 ± 0.26) |")
+    assert "| 3.60 ± 0.22 [T=3] (paper 3.59 ± 0.27) |" in row
+    assert "| Humanoid-v4 (×10³) | – (paper 1.74 ± 0.11) |" in text
     assert "Stage 1 ran on a 2-core VM." in text
     assert "Final return = the last evaluation (10 episodes, deterministic policy) after" in text  # from the configs
     assert "| stage1 | Hopper-v4, DDPG with MSE and with SMSE at T = 3 (paper Table 2), seeds 1-5, 1M steps each | fp32 | 10 | 10 |" in text

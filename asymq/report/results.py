@@ -43,7 +43,7 @@ import yaml
 from asymq.recorder import DamagedFile, read_summary
 from asymq.report import stats, stretches
 from asymq.report.iqm import MIN_SEEDS_FOR_INTERVAL, iqm
-from asymq.report.runs import load
+from asymq.report.runs import T_LOSSES, load
 from asymq.report.tables import num, seeds_text, steps_label
 
 HERE = Path(__file__).parent
@@ -136,6 +136,48 @@ def arms(runs) -> pd.DataFrame:
                      "std": r.std(ddof=1) if len(r) > 1 else math.nan, "iqm": iqm(r),
                      "arithmetic": arithmetic(runs, g.run) if precision == "bf16" else None})
     return pd.DataFrame(rows)
+
+
+def _env_id(env: str) -> str:
+    """The gymnasium id asymq's conf/env/<env>.yaml trains (Swimmer-v4)."""
+    from omegaconf import OmegaConf
+
+    from asymq.config import CONF_DIR, option_value
+
+    raw = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "env" / f"{env}.yaml"), resolve=False)["id"]
+    return str(raw).replace("${.version}", str(option_value("env", env, "version")))
+
+
+def table1_layout(table: pd.DataFrame) -> tuple[list[str], list[list[str]], list[str]]:
+    """The paper's Table 1 as it prints it: its six envs as rows (in its order, in its units per row),
+    its nine methods as columns; each cell asymq's mean ± std over seeds beside the paper's, or "–"
+    where asymq has no finished run. Where an env holds several arms of one method (another T, another
+    precision), the cell takes the fp32 arm with the most seeds and then the best mean, and says which;
+    the notes returned name every such choice."""
+    t1 = published()["table1"]
+    header = ["env", *(m["label"] for m in t1["methods"])]
+    rows, notes = [], []
+    for env, row in t1["envs"].items():
+        scale = 10 ** row["scale"]
+        sup = str(row["scale"]).translate(str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹"))
+        env_id = next(iter(table[table.env == env].env_id), None) or _env_id(env)
+        cells = []
+        for m, (pm, ps) in zip(t1["methods"], row["cells"]):
+            arms = table[(table.env == env) & (table.algo == m["algo"]) & (table.loss == m["loss"])]
+            paper = f"paper {pm / scale:.2f} ± {ps / scale:.2f}"
+            if arms.empty:
+                cells.append(f"– ({paper})")
+                continue
+            ranked = arms.assign(fp32=arms.precision == "fp32").sort_values(["fp32", "n", "mean"], ascending=False)
+            a = ranked.iloc[0]
+            which = [w for w in (f"T={a['T']:g}" if a.loss in T_LOSSES and not math.isnan(a["T"]) else "", a.precision if a.precision != "fp32" else "",
+                                 seeds_text(a.n) if a.n < 5 else "") if w]
+            cells.append(f"{a['mean'] / scale:.2f} ± {a['std'] / scale:.2f}" + (f" [{', '.join(which)}]" if which else "")
+                         + f" ({paper})")
+            if len(arms) > 1:
+                notes.append(f"{env_id} {m['label']}: {a.method} of {', '.join(arms.method)}")
+        rows.append([f"{env_id} (×10{sup})", *cells])
+    return header, rows, notes
 
 
 def precision_cell(arm: pd.Series) -> str:
@@ -580,6 +622,10 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                  num(r.iqm), _paper(r.env, paper_of(r.env, r.algo, r.loss)),
                  _fmt(pub["cleanrl"].get((r.env, r.algo)) if r.loss == "mse" else None)] for _, r in table.iterrows()]
         meta, sac = pub["cleanrl_meta"], pub["cleanrl_sac"]
+        t1_header, t1_rows, t1_notes = table1_layout(table)
+        lines += block("table1", table=table_md(t1_header, t1_rows), source=pub["table1"]["source"],
+                       choices=("Where an env holds several arms of a method, the cell is: " + "; ".join(t1_notes) + "."
+                                if t1_notes else ""))
         lines += block("final_returns", table=table_md(header, rows), seeds=table_md(*seed_rows(runs)),
                        cleanrl_source=meta["source"], cleanrl_ddpg=meta["pages"]["ddpg"]["url"],
                        cleanrl_td3=meta["pages"]["td3"]["url"], cleanrl_sac_source=sac["source"],
