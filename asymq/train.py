@@ -318,9 +318,10 @@ def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
     if saved.exists():
         try:
             old = OmegaConf.to_container(OmegaConf.load(saved), resolve=True)
-            assert isinstance(old, dict)
+            if not isinstance(old, dict):
+                raise ValueError("not a mapping of settings")
         except Exception as err:  # noqa: BLE001 - yaml's and OmegaConf's errors have many types
-            raise ConfigError(f"{saved} is damaged ({str(err).splitlines()[0] or type(err).__name__}); it records the "
+            raise ConfigError(f"{saved} is damaged ({(str(err).splitlines() or [type(err).__name__])[0]}); it records the "
                               "settings a resume must match: restore it from a copy, or choose another "
                               "hydra.run.dir.") from None
         new = OmegaConf.to_container(cfg, resolve=True)

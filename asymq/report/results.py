@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from asymq.recorder import DamagedFile, read_summary
+from asymq.recorder import read_summary
 from asymq.report import stats, stretches
 from asymq.report.iqm import MIN_SEEDS_FOR_INTERVAL, iqm
 from asymq.report.runs import T_LOSSES, load
@@ -91,6 +91,11 @@ def paper_steps(env: str, algo: str) -> int:
     return int(table["steps"])
 
 
+def _power(n: int) -> str:
+    """×10ⁿ as the paper's Table 1 heads its rows."""
+    return "×10" + str(n).translate(str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹"))
+
+
 def _paper(env: str, mean_std: tuple[float, float] | None) -> str:
     """A paper cell as the paper prints it (Table 1 per row in 10^scale; Table 4 at 5M frames)."""
     if mean_std is None:
@@ -98,8 +103,7 @@ def _paper(env: str, mean_std: tuple[float, float] | None) -> str:
     scale = published()["scale"].get(env)
     if scale is None:
         return f"{mean_std[0]:.2f} ± {mean_std[1]:.2f} (at {steps_label(paper_steps(env, 'dqn'))})"
-    sup = str(scale).translate(str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹"))
-    return f"{mean_std[0] / 10 ** scale:.2f} ± {mean_std[1] / 10 ** scale:.2f} (×10{sup})"
+    return f"{mean_std[0] / 10 ** scale:.2f} ± {mean_std[1] / 10 ** scale:.2f} ({_power(scale)})"
 
 
 def _finished(runs) -> pd.DataFrame:
@@ -159,7 +163,6 @@ def table1_layout(table: pd.DataFrame) -> tuple[list[str], list[list[str]], list
     rows, notes = [], []
     for env, row in t1["envs"].items():
         scale = 10 ** row["scale"]
-        sup = str(row["scale"]).translate(str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹"))
         env_id = next(iter(table[table.env == env].env_id), None) or _env_id(env)
         cells = []
         for m, (pm, ps) in zip(t1["methods"], row["cells"]):
@@ -176,7 +179,7 @@ def table1_layout(table: pd.DataFrame) -> tuple[list[str], list[list[str]], list
                          + f" ({paper})")
             if len(arms) > 1:
                 notes.append(f"{env_id} {m['label']}: {a.method} of {', '.join(arms.method)}")
-        rows.append([f"{env_id} (×10{sup})", *cells])
+        rows.append([f"{env_id} ({_power(row['scale'])})", *cells])
     return header, rows, notes
 
 
@@ -319,6 +322,15 @@ def equivalences(base: pd.Series, arm: pd.Series, judge) -> dict[str, str] | Non
     return out
 
 
+def _tost_versus(arm: pd.Series, base: pd.Series, planned: Planned, verdict_of) -> dict:
+    """``arm`` − ``base`` (``_versus``) judged by ``verdict_of(Equivalence)`` with a margin of ±10% of
+    ``base``'s mean, with the 90% interval and each metric's verdict (``equivalences``)."""
+    margin = stats.EQUIVALENCE_MARGIN * abs(base["mean"])
+    e = stats.equivalence(base.returns, arm.returns, margin) if min(arm.n, base.n) >= MIN_SEEDS_FOR_INTERVAL else None
+    c = _versus(arm, base, planned, lambda w: verdict_of(e))  # judged only with enough seeds, so e is there
+    return {**c, "margin": margin, "tost90": e.at90 if e else None, "equivalence": equivalences(base, arm, verdict_of)}
+
+
 def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dict]:
     """The paper's headline: each DDPG arm with an asymmetric loss (one critic) against TD3 with MSE
     (two critics, clipped double Q) on the same env and precision, by the equivalence test, once every
@@ -328,14 +340,10 @@ def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         base = _base(table, arm, "td3")
         if base is None:
             continue
-        margin = stats.EQUIVALENCE_MARGIN * abs(base["mean"])
-        judge = lambda w: stats.equivalence_verdict(stats.equivalence(base.returns, arm.returns, margin), "TD3")  # noqa: E731
-        c = _versus(arm, base, planned, judge)
+        c = _tost_versus(arm, base, planned, lambda e: stats.equivalence_verdict(e, "TD3"))
         paper = _paper_difference(arm.env, ("ddpg", arm.loss), ("td3", "mse"))
-        out.append({**c, "means": (base["mean"], arm["mean"]), "margin": margin, "paper": paper,
-                    "tost90": stats.equivalence(base.returns, arm.returns, margin).at90 if c["n"] >= MIN_SEEDS_FOR_INTERVAL else None,
-                    "consistent": consistency(c, paper, None), "standing": f"{standing(base, None)}; {standing(arm, None)}",
-                    "equivalence": equivalences(base, arm, lambda e: stats.equivalence_verdict(e, "TD3"))})
+        out.append({**c, "means": (base["mean"], arm["mean"]), "paper": paper, "consistent": consistency(c, paper, None),
+                    "standing": f"{standing(base, None)}; {standing(arm, None)}"})
     return out
 
 
@@ -350,13 +358,9 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
         if base.empty:
             continue
         base = base.iloc[0]
-        margin = stats.EQUIVALENCE_MARGIN * abs(base["mean"])
-        judge = lambda w: parity_verdict(arm.precision, stats.equivalence(base.returns, arm.returns, margin))  # noqa: E731
-        c = _versus(arm, base, planned, judge)
-        c["equivalence"] = equivalences(base, arm, lambda e: parity_verdict(arm.precision, e))
-        out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]), "margin": margin,
+        c = _tost_versus(arm, base, planned, lambda e, p=arm.precision: parity_verdict(p, e))
+        out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]),
                     "rel": c["diff"] / abs(base["mean"]) if base["mean"] else math.nan,
-                    "tost90": stats.equivalence(base.returns, arm.returns, margin).at90 if c["n"] >= MIN_SEEDS_FOR_INTERVAL else None,
                     "arithmetic": arm.get("arithmetic"), "what": f"{arm.env_id} {arm.method}"})
     return out
 
@@ -395,8 +399,8 @@ SIDE = {1: "lies above 0", -1: "lies below 0", 0: "holds 0"}
 def sparse_windows(runs) -> str:
     """A sentence naming the envs whose runs hold a single evaluation in the last 10% of training
     (evaluations far apart, as MinAtar's 100k): there that metric is the final return."""
-    ok, single = _finished(runs), set()
-    for r in ok.itertuples():
+    single = set()
+    for r in runs.ok.itertuples():
         ev = runs.evals[runs.evals.run == r.run]
         total = int(r.total_steps if pd.notna(r.total_steps) else r.step)
         if (ev.step > (1 - stats.LAST_FRACTION) * total).sum() <= 1:
@@ -559,10 +563,9 @@ def planned_seeds() -> Planned:
 
 
 def _status(run_dir: Path) -> str | None:
-    try:
-        return (read_summary(run_dir) or {}).get("status")
-    except DamagedFile:
-        return None  # not finished as far as anyone can tell; the page lists it under "Runs left out"
+    from asymq.campaign import summary_of  # {} for a damaged summary.json: not finished; listed under "Runs left out"
+
+    return summary_of(run_dir).get("status")
 
 
 def campaign_plan(results: Path) -> list[list[str]]:

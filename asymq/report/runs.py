@@ -20,6 +20,7 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from asymq.config import keys_where
+from asymq.recorder import DamagedFile, read_summary
 
 RUNTIME_KEYS = keys_where("report")  # asymq/config.py NOT_EXPERIMENT: what seeds of one group may differ in
 DISCRETE_FAMILIES = ("minatar", "atari")
@@ -122,7 +123,7 @@ def _read_csv(path: Path, run: int) -> pd.DataFrame:
     try:
         df = pd.read_csv(path)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as err:
-        raise Damaged(f"{path.name} does not parse ({str(err).splitlines()[0]})") from None
+        raise Damaged(f"{path.name} does not parse ({(str(err).splitlines() or [type(err).__name__])[0]})") from None
     last = df.columns[-1] if len(df.columns) else None
     if "step" not in df.columns or df.step.isna().any() or (last is not None and df[last].isna().any()):
         bad = df[df[last].isna()].step.tolist() if last is not None and "step" in df else []
@@ -206,24 +207,20 @@ def _labels(rows: list[dict[str, Any]], configs: list[dict[str, Any]]) -> None:
 
 
 def _summary(run_dir: Path) -> tuple[dict[str, Any], str | None]:
-    """A run's summary.json and why it cannot be read (or None)."""
-    path = run_dir / "summary.json"
-    if not path.exists():
-        return {"status": "no summary.json"}, None
+    """A run's summary.json (recorder.read_summary) and why it cannot be read (or None)."""
     try:
-        s = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
+        return read_summary(run_dir) or {"status": "no summary.json"}, None
+    except DamagedFile:
         return {"status": "damaged summary.json"}, "summary.json does not parse"
-    return (s, None) if isinstance(s, dict) else ({"status": "damaged summary.json"}, "summary.json is no JSON object")
 
 
-def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], dict[str, Any]]:
     try:
         cfg = OmegaConf.to_container(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), resolve=False)
         if not isinstance(cfg, dict) or not all(isinstance(cfg.get(k), dict) and "name" in cfg[k] for k in ("algo", "loss", "env")):
             raise ValueError("no algo, loss and env")
     except Exception as err:  # noqa: BLE001 - yaml's and OmegaConf's errors have many types
-        raise Damaged(f".hydra/config.yaml does not parse as a run config ({str(err).splitlines()[0]})") from None
+        raise Damaged(f".hydra/config.yaml does not parse as a run config ({(str(err).splitlines() or [type(err).__name__])[0]})") from None
     flat = {k: v for k, v in flatten(cfg).items() if k.split(".")[0] not in RUNTIME_KEYS}
     s, broken = _summary(run_dir)
     flops = s.get("flops_per_env_step") or {}
@@ -238,7 +235,7 @@ def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any], di
            "eval_episodes": cfg.get("eval_episodes"), "eval_epsilon": cfg["algo"].get("eval_epsilon"),
            "flops_estimate": flops.get("paper_estimate"), "flops_counted": flops.get("counted_total"),
            "group": json.dumps(flat, sort_keys=True, default=str), "damage": broken}
-    return row, flat, cfg
+    return row, flat, cfg, s
 
 
 def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
@@ -252,7 +249,7 @@ def load(paths: list[Path]) -> Runs:
     rows, configs, evals, trains, biases, unreadable = [], [], [], [], [], []
     for i, d in enumerate(dirs):
         try:
-            row, flat, cfg = _load_one(d, i)
+            row, flat, cfg, summary = _load_one(d, i)
         except Damaged as err:  # no config to label it by: listed on its own
             unreadable.append((str(d), str(err)))
             continue
@@ -265,8 +262,7 @@ def load(paths: list[Path]) -> Runs:
                 frames.append(pd.DataFrame())
         ev, tr, bi = frames
         if row["damage"] is None:
-            row["damage"] = damage(cfg, json.loads((d / "summary.json").read_text()) if (d / "summary.json").exists()
-                                   else {}, ev, tr)
+            row["damage"] = damage(cfg, summary, ev, tr)
         if row["damage"]:  # nothing of a damaged run enters a number or a curve
             ev, tr, bi = pd.DataFrame(), pd.DataFrame(), pd.DataFrame()
         evals.append(ev)

@@ -31,9 +31,7 @@ kill (summary.json is written at each evaluation, every ``eval_every`` steps) is
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -65,14 +63,6 @@ class Stall:
     from_step: int
     to_step: int
     seconds: float
-
-
-def read_run(run_dir: Path | str) -> tuple[pd.DataFrame, dict, list[pd.DataFrame]]:
-    """A run directory's train.csv, summary.json and its other CSVs (eval, bias) that have a ``time``."""
-    run_dir = Path(run_dir)
-    others = [pd.read_csv(p) for p in sorted(run_dir.glob("*.csv")) if p.name != "train.csv"]
-    return (pd.read_csv(run_dir / "train.csv"), json.loads((run_dir / "summary.json").read_text()),
-            [o for o in others if {"step", "time"} <= set(o.columns)])
 
 
 def excess(train: pd.DataFrame, logs: Sequence[pd.DataFrame] = ()) -> pd.DataFrame:
@@ -133,7 +123,10 @@ def stalls(train: pd.DataFrame, summary: dict, logs: Sequence[pd.DataFrame] = ()
     """Every stall: rows with excess over ``MIN_JUMP_S`` that are not a lost stretch, consecutive
     ones merged into one."""
     rows = excess(train, logs)
-    lost = _lost(rows, summary)
+    return _stalls(rows, _lost(rows, summary))
+
+
+def _stalls(rows: pd.DataFrame, lost: dict[int, Stretch]) -> list[Stall]:
     found: list[Stall] = []
     for i, row in rows.iterrows():
         if row.excess <= MIN_JUMP_S or i in lost:
@@ -152,6 +145,8 @@ def wall_split(train: pd.DataFrame, summary: dict, logs: Sequence[pd.DataFrame] 
     ``trained_s`` (the rest: training, evaluations, bias measurements, startups)."""
     last = float(train.time.max()) if "time" in train and train.time.notna().any() else 0.0
     total = float(summary.get("wall_time_s") or last)
-    retrained = sum(s.lost_s for s in lost_stretches(train, summary, logs))
-    stalled = sum(s.seconds for s in stalls(train, summary, logs))
+    rows = excess(train, logs)
+    lost = _lost(rows, summary)
+    retrained = sum(s.lost_s for s in lost.values())
+    stalled = sum(s.seconds for s in _stalls(rows, lost))
     return {"trained_s": total - retrained - stalled, "retrained_s": retrained, "stalled_s": stalled}

@@ -64,7 +64,7 @@ def check_jobs(jobs: List[List[str]], arguments: List[str], load: Any) -> Option
         except ConfigError as err:
             return f"job #{i} ({' '.join(job)}): {err} Nothing has started."
         except Exception as err:  # noqa: BLE001 - Hydra's and OmegaConf's composition errors have many types
-            return f"job #{i} ({' '.join(job)}) does not compose: {str(err).splitlines()[0]} Nothing has started."
+            return f"job #{i} ({' '.join(job)}) does not compose: {(str(err).splitlines() or [type(err).__name__])[0]} Nothing has started."
     return None
 
 
