@@ -1,20 +1,21 @@
 """asymq: off-policy deep RL with asymmetric critic losses (AsymQ).
 
 ``asymq.train_from(overrides)`` trains one run from Python; ``asymq.load_policy(run_dir)`` loads a
-finished run's policy (asymq/play.py). Both import torch and the rest only when called.
+finished run's policy (asymq/play.py); ``asymq.record_episode`` writes one evaluation episode of
+an agent to an mp4 (asymq/video.py). They import torch and the rest only when called.
 """
 from __future__ import annotations
 
 __version__ = "0.1.0"
 __all__ = ["load_policy", "record_episode", "train_from"]
 
-_FROM_PLAY = ("load_policy", "record_episode")
-
-
 def __getattr__(name: str):
-    if name in _FROM_PLAY:  # lazily: importing asymq stays free of torch and MuJoCo
-        from asymq import play
-        return getattr(play, name)
+    if name == "load_policy":  # lazily: importing asymq stays free of torch and MuJoCo
+        from asymq.play import load_policy
+        return load_policy
+    if name == "record_episode":
+        from asymq.video import record_episode
+        return record_episode
     raise AttributeError(f"module 'asymq' has no attribute {name!r}")
 
 
@@ -23,7 +24,7 @@ def train_from(overrides: list[str] = (), run_dir=None) -> float | None:
     Hydra's compose API from the ``asymq.conf`` package, and the run trains into ``run_dir``
     (default: Hydra's ``hydra.run.dir``, ``outputs/<date>/<time>_<algo>_<loss>_<env>_s<seed>``
     under the current directory), writing what the CLI writes (``.hydra/`` included). Returns the
-    final evaluation return (None if the run failed). Bad input raises asymq.train.ConfigError
+    final evaluation return (None if the run failed). Bad input raises asymq.config.ConfigError
     (its subclass FinishedRun when ``run_dir`` already holds a finished run)."""
     from pathlib import Path
 
@@ -32,7 +33,9 @@ def train_from(overrides: list[str] = (), run_dir=None) -> float | None:
     from omegaconf import open_dict, read_write
 
     from asymq.overrides import problem
-    from asymq.train import ConfigError, train
+    from asymq.config import ConfigError
+    from asymq.rundir import Member
+    from asymq.train import train
 
     if isinstance(overrides, str):
         raise ConfigError(f"train_from takes a list of overrides, not one string: write "
@@ -53,7 +56,7 @@ def train_from(overrides: list[str] = (), run_dir=None) -> float | None:
     hydra_config, previous = HydraConfig.instance(), HydraConfig.instance().cfg
     hydra_config.set_config(cfg)
     try:
-        [result] = train([task], [run_dir], [overrides], [HydraConfig.get()])
+        [result] = train([Member(task, run_dir, overrides, HydraConfig.get())])
     finally:
         hydra_config.cfg = previous
     return result

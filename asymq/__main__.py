@@ -22,12 +22,14 @@ def main(cfg: DictConfig) -> float | None:
     from hydra.types import RunMode
 
     from asymq.checkpoint import NoSpace
-    from asymq.train import ConfigError, FinishedRun, RunFailed, train
+    from asymq.config import ConfigError
+    from asymq.rundir import FinishedRun, Member, RunFailed
+    from asymq.train import train
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     try:
-        [result] = train([cfg], [run_dir], [list(hc.overrides.task)], [hc])
+        [result] = train([Member(cfg, run_dir, list(hc.overrides.task), hc)])
     except NoSpace as full:  # its summary.json says failed, with the same sentence
         print(f"error: {full.sentence}; free space and rerun the same command: it resumes from the last checkpoint.",
               file=sys.stderr)

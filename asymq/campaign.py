@@ -35,7 +35,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from asymq import checkpoint
+from asymq.config import ConfigError
 from asymq.recorder import DamagedFile, read_summary
+from asymq.rundir import finished_run
 
 CONF = Path(__file__).parent / "conf" / "campaign"
 STANDING = "standing.md"  # results/<stage>/standing.md: where the unfinished runs stood at the last stop
@@ -122,7 +124,6 @@ def run_dirs(stage_dir: Path) -> list[Path]:
 
 
 def finished(run_dir: Path) -> bool:
-    from asymq.train import ConfigError, finished_run  # the one finished-run policy (asymq.train loads envs and agents: on use)
     try:
         return finished_run(run_dir) is not None
     except ConfigError:  # a damaged summary.json: not finished; its training refuses it in one sentence
@@ -275,7 +276,7 @@ def given(overrides: list[str], key: str) -> str | None:
     return values[-1] if values else None
 
 
-RESUME_ENV = "ASYMQ_RESUME_COMMAND"  # read by train.resume_command: what a stopped run says resumes it
+RESUME_ENV = "ASYMQ_RESUME_COMMAND"  # read by rundir.resume_command: what a stopped run says resumes it
 
 
 def resume_line(args: list[str], results: Path) -> str:

@@ -187,7 +187,7 @@ class Evaluation(Component):
                 "return_min": float(r.min()), "return_max": float(r.max()),
                 "length_mean": float(lengths[e].mean()), "time": recorder.elapsed()})
         if self.video_every and (step // self.schedule.every) % self.video_every == 0:
-            from asymq.play import record_episode  # imports the video writers only when asked for
+            from asymq.video import record_episode  # imports the video writers only when asked for
             for e in members:
                 path = self.pop.run_dirs[e] / "videos" / f"eval_{step}.mp4"
                 record_episode(self.pop.agent, self.env_cfg, path, self.pop.seeds[e], member=e)
@@ -286,8 +286,8 @@ class Checkpoints(Component):
 class FlopCount:
     """FLOPs of one env step's training, counted once by PyTorch's FLOP counter (matmuls) on the
     first step that updates the critic and, where there is one, the policy; recorded in every
-    member's summary.json beside the paper's Table 5 estimate. It stands in for ``agent.update``
-    on that step, running the same parts in the same order."""
+    member's summary.json beside the paper's Table 5 estimate. On that step it runs
+    ``agent.update`` with a counter around each of its parts."""
 
     def __init__(self, pop: Population, batch_size: int, utd: float) -> None:
         self.pop, self.batch_size, self.utd = pop, batch_size, utd
@@ -298,13 +298,9 @@ class FlopCount:
         return not self.recorded and n_updates > 0 and (agent.policy_due(step) or not agent.has_actor)
 
     def update(self, sample: Callable[[], Batch], step: int, n_updates: int) -> dict[str, torch.Tensor]:
-        agent = self.pop.agent
-        with FlopCounterMode(display=False) as critic_flops:
-            metrics, batch = agent.update_critic(sample, step, n_updates)
-        with FlopCounterMode(display=False) as policy_flops:
-            if agent.policy_due(step):
-                metrics.update(agent.update_actor(batch.obs))
-        self._record(critic_flops.get_total_flops(), policy_flops.get_total_flops(), n_updates)
+        counters = {"critic": FlopCounterMode(display=False), "policy": FlopCounterMode(display=False)}
+        metrics = self.pop.agent.update(sample, step, n_updates, around=counters.__getitem__)
+        self._record(counters["critic"].get_total_flops(), counters["policy"].get_total_flops(), n_updates)
         return metrics
 
     def _record(self, critic_total: int, policy_total: int, n_updates: int) -> None:

@@ -1,4 +1,5 @@
-"""Compose run configs outside the CLI (tests, benchmarks, populations): the same conf/ tree."""
+"""The conf/ tree: composing run configs outside the CLI (tests, benchmarks, populations), the keys
+that do not define an experiment, the groups' choices, and reading a run config's groups."""
 from __future__ import annotations
 
 import hashlib
@@ -9,6 +10,10 @@ from hydra import initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 CONF_DIR = Path(__file__).parent / "conf"
+
+
+class ConfigError(ValueError):
+    """Bad input, reported as one sentence that names the fix."""
 
 # The keys (top-level; a group such as ``wandb`` covers its sub-keys) that do not define an
 # experiment, and where each may differ — the one table the rest derives from:
@@ -87,3 +92,23 @@ def compose(overrides: list[str] = ()) -> DictConfig:
     """The run config ``python -m asymq *overrides`` would train (without the hydra node)."""
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         return hydra_compose("config", list(overrides))
+
+
+# --- a run config's groups as the builders and the checks read them ---------------------------
+def loss_params(loss_cfg: DictConfig) -> dict[str, float | None]:
+    """The loss's parameters (T, clip, ...): its config without _target_ and name."""
+    return {k: v for k, v in loss_cfg.items() if k not in ("_target_", "name")}
+
+
+TRAINER_KEYS = ("learning_starts", "buffer_size", "batch_size", "utd")  # algo.* that the trainer and buffer read
+
+
+def algo_kwargs(algo_cfg: DictConfig) -> dict:
+    """The algo config's settings (without _target_ and the per-family tables), as Agent.check takes them."""
+    algo = OmegaConf.to_container(algo_cfg, resolve=True)
+    return {k: v for k, v in algo.items() if k not in ("_target_", "families")}
+
+
+def agent_kwargs(algo_cfg: DictConfig) -> dict:
+    """The agent's own constructor arguments: the algo settings but its name and TRAINER_KEYS."""
+    return {k: v for k, v in algo_kwargs(algo_cfg).items() if k not in ("name", *TRAINER_KEYS)}

@@ -59,3 +59,11 @@ class Evaluator:
         for row in self.envs:
             for env in row:
                 env.close()
+
+
+def play_episodes(agent: Agent, env_list: list, seeds: list[int], member: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Returns and lengths of one evaluation episode per env (reset with ``seeds``) of member
+    ``member``: ``play``'s loop, all episodes in one batched policy call per step."""
+    rows = [env_list if e == member else None for e in range(agent.members)]
+    returns, lengths = play(agent, rows, [seeds] * agent.members)
+    return returns[member], lengths[member]

@@ -13,7 +13,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from asymq.recorder import native_bf16
+from asymq.machine import native_bf16
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0  # CleanRL's SAC
 

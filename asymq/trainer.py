@@ -27,6 +27,7 @@ from asymq.components import (BiasMeasurement, Checkpoints, Clock, Component, Ev
                               Progress, TrainLog)
 from asymq.recorder import Recorder
 from asymq.schedule import EverySteps
+from asymq.tree import member_slice, stack_members
 
 log = logging.getLogger("asymq")
 
@@ -77,7 +78,7 @@ class Trainer:
         self.envs, self.obs = envs.make_vector(cfg.env, [seeding.env_seed(s, "env", j) for s in seeds for j in range(N)])
         buffer.start(self.obs)
 
-        every = lambda key, at_last=True: EverySteps(int(cfg[key]), N, self.total_steps, at_last)  # noqa: E731
+        every = lambda key, at_last=True: EverySteps(int(cfg[key]), N, self.total_steps, at_last)
         clock = Clock()
         self.train_log = TrainLog(self.pop, every("log_every"), step, clock)
         evaluation = Evaluation(self.pop, every("eval_every"), cfg)
@@ -167,7 +168,7 @@ class Trainer:
                  "credit": (self.credit.numerator, self.credit.denominator),
                  "replay_gens": seeding.get_states(self.replay_gens)}
         for e in self.pop.living():
-            member = checkpoint.member_slice(state, e)
+            member = member_slice(state, e)
             member["agent"] = self.agent.member_checkpoint(e)
             member["buffer"] = self.buffer.member_state(e)
             member["files"] = self.pop.recorders[e].file_copies()
@@ -180,7 +181,7 @@ class Trainer:
 
     def load_checkpoints(self, states: list[dict]) -> None:
         """Resume from the members' checkpoints (all at the step the trainer was built at)."""
-        state = checkpoint.stack_members([{k: v for k, v in s.items() if k != "agent"} for s in states])
+        state = stack_members([{k: v for k, v in s.items() if k != "agent"} for s in states])
         assert int(state["step"]) == self.step, "build the Trainer at the checkpoints' step"
         self.credit = Fraction(*state["credit"])
         self.agent.load_member_checkpoints([s["agent"] for s in states])
@@ -205,7 +206,7 @@ class Trainer:
                 results.append(None)
                 continue
             try:
-                checkpoint.save_model(self.pop.run_dirs[e] / "model.pt", checkpoint.member_slice(model, e))
+                checkpoint.save_model(self.pop.run_dirs[e] / "model.pt", member_slice(model, e))
             except checkpoint.NoSpace as err:  # the checkpoint stays: rerunning the command finishes the run
                 again = ("it resumes from its last checkpoint and saves model.pt" if checkpoint.exists(self.pop.run_dirs[e])
                          else "it trains the run again (it had no checkpoint)")

@@ -18,7 +18,7 @@ import torch
 from asymq import envs
 from asymq.bias import BiasMeter
 from asymq.config import compose
-from asymq.train import build_loss, make_agent
+from asymq.build import build_loss, make_agent
 
 
 def rate(env: str, pairs: int, sims: int) -> float:

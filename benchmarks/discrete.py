@@ -19,7 +19,7 @@ import torch
 
 from asymq.config import compose
 from asymq.optim import LeanRMSprop
-from asymq.train import resolve_device
+from asymq.build import resolve_device
 from update_time import agent_for, random_buffer, time_updates, trained_sps
 
 ENVS = {"minatar_breakout": "MinAtar Breakout", "atari_breakout": "Atari Breakout"}

@@ -20,8 +20,8 @@ import time
 import torch
 from torch import nn
 
-from asymq import envs, seeding
-from asymq.train import resolve_device
+from asymq import seeding
+from asymq.build import resolve_device
 from update_time import agent_for, random_buffer, trained_sps
 
 
@@ -101,7 +101,7 @@ def timed(fn, repeats: int, device: torch.device) -> float:
 def update_time(steps: int, device: torch.device) -> None:
     buffer, spec = random_buffer(["env=hopper"], 5000, device)
     gens = seeding.generators([0], "replay", device)
-    sample = lambda: buffer.sample(256, gens, 0.99)  # noqa: E731
+    sample = lambda: buffer.sample(256, gens, 0.99)
     ours = agent_for(["algo=redq", "loss=mse", "env=hopper"], spec, device)
     ours_bf16 = agent_for(["algo=redq", "loss=mse", "env=hopper", "precision=bf16"], spec, device)
     ref = LoopREDQ(spec.obs_shape[0], spec.act_shape[0], device)

@@ -20,8 +20,8 @@ import pandas as pd
 import torch
 
 from asymq.report.figures import fig_update_time
-from asymq.train import resolve_device
-from update_time import agent_for, random_buffer, time_updates  # noqa: E402  (benchmarks/ is the script's dir)
+from asymq.build import resolve_device
+from update_time import agent_for, random_buffer, time_updates
 
 METHODS = {"DDPG": ["algo=ddpg", "loss=mse"], "TD3": ["algo=td3", "loss=mse"], "SAC-D": ["algo=sac_d", "loss=mse"],
            "SAC-S": ["algo=sac_s", "loss=mse"], "DDPG+SMSE": ["algo=ddpg", "loss=smse"],

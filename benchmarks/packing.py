@@ -55,6 +55,7 @@ def worker(kind: str, members: int, threads: int, steps: int, warmup: int, preci
         import pandas as pd
 
         from asymq.config import compose
+        from asymq.rundir import population
         from asymq.train import train
         log_every = max(steps // 10, 50)
         with tempfile.TemporaryDirectory() as tmp:
@@ -65,7 +66,7 @@ def worker(kind: str, members: int, threads: int, steps: int, warmup: int, preci
                              "device=cpu", f"threads={threads or 1}", "checkpoint_every=100000000",
                              f"precision={precision}"])
                     for s in range(members)]
-            train(cfgs, [Path(tmp) / f"m{e}" for e in range(members)])
+            train(population(cfgs, [Path(tmp) / f"m{e}" for e in range(members)]))
             df = pd.read_csv(Path(tmp) / "m0" / "train.csv")
         trained = df[df.step > warmup + steps // 5 + log_every - 1]
         sps = float(trained.sps.mean()) * members  # aggregate member-steps/s

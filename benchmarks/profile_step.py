@@ -34,7 +34,7 @@ from pathlib import Path
 
 import torch
 
-from asymq.recorder import native_bf16
+from asymq.machine import native_bf16
 
 
 class PhaseTimer:
@@ -66,9 +66,9 @@ def build(overrides: list[str], members: int, tmp: Path):
     from omegaconf import OmegaConf
 
     from asymq.config import compose
-    from asymq.train import build_loss, make_agent, make_buffer, member_info, resolve_device
+    from asymq.build import build_loss, make_agent, make_buffer, member_info, resolve_device
     try:
-        from asymq.train import set_numerics
+        from asymq.build import set_numerics
     except ImportError:  # asymq before precision=: threads only (PYTHONPATH=<old checkout> for a "before")
         def set_numerics(cfg, device):
             torch.set_num_threads(int(cfg.threads))
@@ -155,7 +155,7 @@ def update_profile(trainer, iters: int) -> dict[str, float]:
     from torch.profiler import ProfilerActivity, profile
 
     agent, buf = trainer.agent, trainer.buffer
-    sample = lambda: buf.sample(trainer.batch_size, trainer.replay_gens, agent.gamma, agent.n_step)  # noqa: E731
+    sample = lambda: buf.sample(trainer.batch_size, trainer.replay_gens, agent.gamma, agent.n_step)
     for i in range(20):
         agent.update(sample, 2 * i, 1)
     t0 = time.perf_counter()
@@ -215,7 +215,7 @@ def main() -> None:
         torch.set_flush_denormal(True)
     if args.floors:
         torch.set_num_threads(1)
-        torch.set_flush_denormal(True)  # as asymq's runs do (asymq.train.set_numerics)
+        torch.set_flush_denormal(True)  # as asymq's runs do (asymq.build.set_numerics)
         floors(args.members)
         return
     sys.path.insert(0, str(Path(__file__).parent))

@@ -28,9 +28,11 @@ import torch
 from asymq import envs, seeding
 from asymq.buffer import ReplayBuffer
 from asymq.config import compose
-from asymq.train import build_loss, make_agent, make_buffer, resolve_device, set_numerics, train
+from asymq.build import build_loss, make_agent, make_buffer, resolve_device, set_numerics
+from asymq.rundir import population
+from asymq.train import train
 
-from reference_ddpg import cleanrl_style_sps  # noqa: E402  (benchmarks/ is the script's directory)
+from reference_ddpg import cleanrl_style_sps
 
 
 def random_buffer(overrides: list[str], n: int, device: torch.device,
@@ -82,7 +84,7 @@ def trained_sps(overrides: list[str], warmup: int, log_every: int) -> tuple[floa
 def time_updates(agent, buffer: ReplayBuffer, updates: int, first_step: int, batch_size: int = 256) -> float:
     """Seconds per update call (for DDPG: a critic update every step, the actor every 2nd)."""
     gens = seeding.generators([0], "replay", agent.device)
-    sample = lambda: buffer.sample(batch_size, gens, agent.gamma, agent.n_step)  # noqa: E731
+    sample = lambda: buffer.sample(batch_size, gens, agent.gamma, agent.n_step)
     if agent.device.type == "cuda":
         torch.cuda.synchronize()
     t0 = time.perf_counter()
@@ -116,7 +118,7 @@ def end_to_end(steps: int, device: torch.device) -> float:
                        f"algo.learning_starts={warmup}", f"eval_every={warmup + steps}", "eval_episodes=1",
                        "log_every=500", f"device={device.type}"])
         t0 = time.perf_counter()
-        train([cfg], [Path(tmp) / "run"])
+        train(population([cfg], [Path(tmp) / "run"]))
         wall = time.perf_counter() - t0
         df = pd.read_csv(Path(tmp) / "run" / "train.csv")
     trained = df[df.step > warmup + 500]  # intervals wholly after the warm-up

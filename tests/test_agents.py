@@ -13,7 +13,7 @@ from asymq.config import compose
 from asymq.envs import EnvSpec
 from asymq.losses import MSE
 from asymq.nets import EnsembleLinear, GaussianActor, QEnsemble
-from asymq.train import make_agent
+from asymq.build import make_agent
 
 SPEC = EnvSpec((3,), np.dtype("float32"), (2,), np.array([-2.0, -1.0], np.float32), np.array([2.0, 1.0], np.float32),
                None, 200)
@@ -21,7 +21,7 @@ CPU = torch.device("cpu")
 
 
 def agent(algo, seeds=(1,)):
-    """The agent the trainer would build (asymq.train.make_agent) for ``algo`` with small nets."""
+    """The agent the trainer would build (asymq.build.make_agent) for ``algo`` with small nets."""
     return make_agent(compose([f"algo={algo}", "loss=mse", "env=pendulum", "algo.hidden=[32,32]"]), SPEC, MSE(),
                       list(seeds), CPU)
 

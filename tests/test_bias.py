@@ -14,7 +14,10 @@ from asymq import checkpoint
 from asymq.bias import BiasMeter, Measured, returns_to_go
 from asymq.envs import get_state, set_state
 from asymq.config import compose
-from asymq.train import ConfigError, train, validate
+from asymq.checks import validate
+from asymq.config import ConfigError
+from asymq.rundir import population
+from asymq.train import train
 from asymq.trainer import Trainer
 
 GAMMA, END = 0.9, 10
@@ -130,7 +133,7 @@ def test_mujoco_state_restores_the_trajectory(env_id):
     env, other = gym.make(env_id), gym.make(env_id)
     env.reset(seed=1), other.reset(seed=2)
     rng = np.random.default_rng(0)
-    act = lambda: rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)  # noqa: E731
+    act = lambda: rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
     for _ in range(10):
         env.step(act())
     state, actions = get_state(env), [act() for _ in range(30)]
@@ -149,8 +152,8 @@ def test_measuring_changes_no_training_result(algo, tmp_path):
     """The measurement has its own random streams and envs: train.csv and eval.csv are the same
     with it on or off; bias.csv has one row per point."""
     off, on = tmp_path / "off", tmp_path / "on"
-    train([short_cfg(f"algo={algo}")], [off])
-    train([short_cfg(f"algo={algo}", *BIAS)], [on])
+    train(population([short_cfg(f"algo={algo}")], [off]))
+    train(population([short_cfg(f"algo={algo}", *BIAS)], [on]))
     for name in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(without_timing(off / name), without_timing(on / name))
     assert not (off / "bias.csv").exists()
@@ -163,7 +166,7 @@ def test_games_without_restorable_state_fall_back_to_their_own_play(tmp_path):
     cfg = compose(["algo=dqn", "env=minatar_breakout", "total_steps=400", "algo.learning_starts=100",
                    "eval_every=400", "eval_episodes=1", "log_every=200", "checkpoint_every=100000",
                    "bias.points=1", "bias.transitions=400", "bias.pairs=50", "bias.horizon=20"])
-    train([cfg], [tmp_path / "run"])
+    train(population([cfg], [tmp_path / "run"]))
     [row] = pd.read_csv(tmp_path / "run" / "bias.csv").to_dict("records")
     assert row["method"] == "on_trajectory" and 0 < row["pairs"] <= 50 and np.isfinite(row["bias_mean"])
 
@@ -182,7 +185,7 @@ def test_replay_source_keeps_its_sample_across_a_resume(tmp_run, monkeypatch):
 
     monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
     with pytest.raises(Crash):
-        train([cfg], [tmp_run])
+        train(population([cfg], [tmp_run]))
     monkeypatch.setattr(Trainer, "save_checkpoint", original)
     assert "bias" in checkpoint.load(tmp_run / checkpoint.FILE)
     loaded = {}
@@ -193,7 +196,7 @@ def test_replay_source_keeps_its_sample_across_a_resume(tmp_run, monkeypatch):
         loaded["items"] = [it[2] for it in self.bias.reservoir.items[0]]
 
     monkeypatch.setattr(Trainer, "load_checkpoints", load_and_look)
-    train([cfg], [tmp_run])
+    train(population([cfg], [tmp_run]))
     assert len(saved["items"]) == 30 and all(np.array_equal(a, b) for a, b in zip(saved["items"], loaded["items"]))
     assert list(pd.read_csv(tmp_run / "bias.csv").step) == [200, 400, 600]
     assert summary(tmp_run)["status"] == "finished"
@@ -211,8 +214,8 @@ def test_a_population_member_measures_what_its_lone_run_does(tmp_path):
     """Each member explores, samples and rolls out from its own streams and simulators: its
     bias.csv equals its lone run's (SAC: sampled rollouts)."""
     cfgs = [short_cfg("algo=sac_s", f"seed={s}", f"loss.T={T}", *BIAS) for s, T in ((1, 3.0), (2, 20.0))]
-    train(cfgs, [tmp_path / "p0", tmp_path / "p1"])
-    train([cfgs[1]], [tmp_path / "lone"])
+    train(population(cfgs, [tmp_path / "p0", tmp_path / "p1"]))
+    train(population([cfgs[1]], [tmp_path / "lone"]))
     drop = ["time", "cost_s"]
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "p1" / "bias.csv").drop(columns=drop),
                                   pd.read_csv(tmp_path / "lone" / "bias.csv").drop(columns=drop))
@@ -221,6 +224,6 @@ def test_a_population_member_measures_what_its_lone_run_does(tmp_path):
 def test_dqn_on_cartpole_restores_the_classic_state(tmp_path):
     cfg = compose(["algo=dqn", "env=cartpole", "total_steps=600", "algo.learning_starts=200", "eval_every=600",
                    "eval_episodes=1", "checkpoint_every=100000", *BIAS])
-    train([cfg], [tmp_path / "run"])
+    train(population([cfg], [tmp_path / "run"]))
     df = pd.read_csv(tmp_path / "run" / "bias.csv")
     assert (df.method == "restore").all() and (df.rollouts == 1).all() and (df.q_true_mean > 0).all()

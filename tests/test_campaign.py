@@ -16,7 +16,7 @@ from hydra import initialize_config_dir
 
 from asymq import campaign
 from asymq.config import CONF_DIR, compose
-from asymq.train import validate
+from asymq.checks import validate
 from conftest import summary
 
 SMALL_FILES = {".hydra/config.yaml", ".hydra/overrides.yaml", "eval.csv", "summary.json", "train.csv"}

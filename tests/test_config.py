@@ -5,7 +5,8 @@ import pytest
 from omegaconf import OmegaConf
 
 from asymq.config import CONF_DIR, compose, options
-from asymq.train import ConfigError, validate
+from asymq.checks import validate
+from asymq.config import ConfigError
 
 ALGOS = ["ddpg", "td3", "sac_s", "sac_d", "avg", "redq"]
 DISCRETE_ALGOS = ["dqn", "double_dqn"]

@@ -17,7 +17,10 @@ from asymq.config import compose
 from asymq.envs import EnvSpec
 from asymq.losses import MSE
 from asymq.nets import QNetwork, set_precision
-from asymq.train import ConfigError, agent_kwargs, train, validate
+from asymq.checks import validate
+from asymq.config import ConfigError, agent_kwargs
+from asymq.rundir import population
+from asymq.train import train
 
 from conftest import summary, without_timing
 
@@ -74,7 +77,7 @@ def episode_buffer(episodes, capacity=100, frame_stack=1):
     """One stream; observations [episode, t]; rewards 2^t; ``episodes``: (length, 'term'|'trunc')."""
     shape = (frame_stack, 2) if frame_stack > 1 else (2,)
     buffer = ReplayBuffer(1, capacity, shape, (), CPU, act_dtype=torch.long, frame_stack=frame_stack)
-    obs = lambda ep, t: np.broadcast_to(np.array([ep, t], float), shape)[None].copy()  # noqa: E731
+    obs = lambda ep, t: np.broadcast_to(np.array([ep, t], float), shape)[None].copy()
     buffer.start(obs(0, 0))
     for ep, (length, end) in enumerate(episodes):
         for t in range(length):
@@ -236,7 +239,7 @@ def test_fractional_updates_per_env_step_over_several_envs(tmp_run, monkeypatch)
     monkeypatch.setattr(DQNAgent, "critic_step", lambda self, b, step: counts.append(step) or original(self, b, step))
     cfg = compose(["algo=dqn", "env=cartpole", "env.num_envs=4", "algo.utd=0.1", "total_steps=1000",
                    "algo.learning_starts=200", "eval_every=1000", "eval_episodes=1", "log_every=100"])
-    train([cfg], [tmp_run])
+    train(population([cfg], [tmp_run]))
     assert len(counts) == pytest.approx((1000 - 204) * 0.1, abs=1)  # 1 update per 10 env steps over 4 envs
     df = pd.read_csv(tmp_run / "train.csv")
     assert list(df.step) == list(range(100, 1001, 100))
@@ -248,7 +251,7 @@ def test_dqn_learns_cartpole(tmp_run):
     evaluation (every 5000 steps, 5 episodes; one run here went 50, 293, 300, 314)."""
     cfg = compose(["algo=dqn", "loss=mse", "env=cartpole", "total_steps=20000", "algo.learning_starts=1000",
                    "algo.eps_decay_steps=8000", "algo.utd=0.25", "eval_every=5000", "eval_episodes=5"])
-    train([cfg], [tmp_run])
+    train(population([cfg], [tmp_run]))
     best = summary(tmp_run)["best_eval_return"]
     assert best > 195, f"DQN reached only {best:.0f}"
 
@@ -264,7 +267,7 @@ SMOKE = {"minatar_breakout": ["total_steps=600", "algo.learning_starts=300"],
 def test_every_discrete_algo_and_loss_runs(env, algo, loss, tmp_run):
     cfg = compose([f"algo={algo}", f"loss={loss}", f"env={env}", *SMOKE[env], "eval_every=100000",
                    "eval_episodes=1", "log_every=100"])
-    [final] = train([cfg], [tmp_run])
+    [final] = train(population([cfg], [tmp_run]))
     s = summary(tmp_run)
     assert final is not None and math.isfinite(final) and s["status"] == "finished"
     last = pd.read_csv(tmp_run / "train.csv").iloc[-1]
@@ -332,8 +335,8 @@ def test_packed_minatar_dqn_member_matches_its_lone_run(tmp_path):
                         "total_steps=800", "algo.learning_starts=300", "eval_every=400", "eval_episodes=2",
                         "log_every=200", "device=cpu"])
     pop = [tmp_path / "pop1", tmp_path / "pop2"]
-    train([cfg(1, 20), cfg(2, 5)], pop)
-    train([cfg(2, 5)], [tmp_path / "lone"])
+    train(population([cfg(1, 20), cfg(2, 5)], pop))
+    train(population([cfg(2, 5)], [tmp_path / "lone"]))
     for name in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(without_timing(pop[1] / name), without_timing(tmp_path / "lone" / name),
                                       rtol=0, atol=0)

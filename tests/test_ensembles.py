@@ -13,7 +13,10 @@ from asymq.agents.sac import SACAgent
 from asymq.config import compose
 from asymq.losses import MSE
 from asymq.nets import QEnsemble
-from asymq.train import ConfigError, agent_kwargs, train, validate
+from asymq.checks import validate
+from asymq.config import ConfigError, agent_kwargs
+from asymq.rundir import population
+from asymq.train import train
 
 from conftest import SMALL_NETS, short_cfg, summary
 from test_agents import CPU, SPEC, batch, rewound
@@ -114,14 +117,14 @@ def test_trainer_gives_utd_critic_updates_per_env_step(tmp_run, monkeypatch):
     counts = []
     original = SACAgent.critic_step
     monkeypatch.setattr(SACAgent, "critic_step", lambda self, b, step: counts.append(step) or original(self, b, step))
-    train([short_cfg("algo=redq", "algo.utd=3", "total_steps=260", *SMALL)], [tmp_run])
+    train(population([short_cfg("algo=redq", "algo.utd=3", "total_steps=260", *SMALL)], [tmp_run]))
     assert counts == [t for t in range(201, 260) for _ in range(3)]
 
 
 @pytest.mark.parametrize("loss", ["mse", "smse", "smse_star", "l1", "l2"])
 @pytest.mark.parametrize("algo", ["avg", "redq"])
 def test_short_runs_with_every_loss(algo, loss, tmp_run):
-    [final] = train([short_cfg(f"algo={algo}", f"loss={loss}", "algo.utd=2", "total_steps=400", *SMALL)], [tmp_run])
+    [final] = train(population([short_cfg(f"algo={algo}", f"loss={loss}", "algo.utd=2", "total_steps=400", *SMALL)], [tmp_run]))
     assert final is not None and summary(tmp_run)["status"] == "finished"
 
 
@@ -129,7 +132,7 @@ def test_flops_in_summary_give_table5s_ratio(tmp_path):
     runs = {}
     for algo, extra in (("redq", ["algo.utd=20"]), ("sac_s", [])):
         d = tmp_path / algo
-        train([short_cfg(f"algo={algo}", "total_steps=205", *extra, *SMALL)], [d])
+        train(population([short_cfg(f"algo={algo}", "total_steps=205", *extra, *SMALL)], [d]))
         runs[algo] = summary(d)["flops_per_env_step"]
     redq, sac = runs["redq"], runs["sac_s"]
     assert (redq["G"], redq["M"], redq["N"]) == (20, 2, 10) and (sac["G"], sac["M"], sac["N"]) == (1, 1, 1)
@@ -145,7 +148,7 @@ def test_redq_learns_pendulum(tmp_run):
     the CPU time (145 s against 83 s)."""
     cfg = short_cfg("algo=redq", "loss=mse", "total_steps=3000", "algo.learning_starts=1000", "algo.utd=5",
                     "eval_every=500", "eval_episodes=5", "log_every=1000", *SMALL)
-    train([cfg], [tmp_run])
+    train(population([cfg], [tmp_run]))
     best = summary(tmp_run)["best_eval_return"]
     assert best > -400, f"REDQ reached only {best:.0f}"
 

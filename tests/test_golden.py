@@ -33,7 +33,9 @@ import pytest
 import torch
 
 from asymq.config import compose
-from asymq.recorder import TIMING_COLUMNS, cpu_id, machine, source_commit
+from asymq.machine import cpu_id, machine
+from asymq.recorder import TIMING_COLUMNS, source_commit
+from asymq.rundir import population
 from asymq.train import train
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -93,7 +95,7 @@ def test_golden_run_is_unchanged(name, tmp_path):
                     f"they are recorded for {', '.join(recorded)}")
     recorded_on = json.loads((golden / "model.json").read_text()) if golden.exists() else {}
     run = tmp_path / name
-    [final] = train([compose([*RUNS[name], "seed=1", "device=cpu", "checkpoint_every=100000"])], [run])
+    [final] = train(population([compose([*RUNS[name], "seed=1", "device=cpu", "checkpoint_every=100000"])], [run]))
     assert final is not None
     if WRITE:
         golden.mkdir(parents=True, exist_ok=True)

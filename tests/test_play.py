@@ -17,8 +17,13 @@ from omegaconf import OmegaConf
 import asymq
 from asymq import envs, seeding
 from asymq.config import compose
-from asymq.play import load_policy, main, play_episodes, record_episode
-from asymq.train import ConfigError, FinishedRun, build_loss, make_agent, train
+from asymq.evaluation import play_episodes
+from asymq.play import load_policy, main
+from asymq.video import record_episode
+from asymq.build import build_loss, make_agent
+from asymq.config import ConfigError
+from asymq.rundir import FinishedRun, population
+from asymq.train import train
 from conftest import summary, wandb_records
 
 pytestmark = pytest.mark.xdist_group("play")  # one worker trains the runs below once
@@ -182,8 +187,8 @@ def test_train_from_refuses_bad_overrides_as_the_cli_does(tmp_path, overrides, s
 
 def test_a_packed_member_plays_like_its_lone_run(tmp_path):
     cfgs = [compose(["env=pendulum", "algo=ddpg", "loss=smse", f"seed={s}", *TINY]) for s in (1, 2)]
-    train(cfgs, [tmp_path / "m1", tmp_path / "m2"])
-    train([cfgs[1]], [tmp_path / "lone"])
+    train(population(cfgs, [tmp_path / "m1", tmp_path / "m2"]))
+    train(population([cfgs[1]], [tmp_path / "lone"]))
     packed, lone = (torch.load(tmp_path / d / "model.pt", weights_only=True) for d in ("m2", "lone"))
     assert packed.keys() == lone.keys() and all(torch.equal(packed[k], lone[k]) for k in packed)
     a, b = (play_with(load_policy(tmp_path / d), seed=5, episodes=2) for d in ("m2", "lone"))

@@ -12,8 +12,12 @@ import torch
 from asymq.buffer import Batch
 from asymq.config import compose
 from asymq.nets import EnsembleConv2d, EnsembleLinear
-from asymq.recorder import cpu_id, machine, native_bf16
-from asymq.train import ConfigError, build_loss, make_agent, set_numerics, train, validate
+from asymq.machine import cpu_id, machine, native_bf16
+from asymq.build import build_loss, make_agent, set_numerics
+from asymq.checks import validate
+from asymq.config import ConfigError
+from asymq.rundir import population
+from asymq.train import train
 from asymq import envs
 
 from conftest import short_cfg, summary, without_timing
@@ -73,7 +77,7 @@ def test_bf16_td_errors_losses_and_adam_state_are_fp32():
     ["algo=dqn", "loss=smse", *MINATAR]])
 def test_bf16_end_to_end(overrides, tmp_run):
     cfg = short_cfg(*overrides, "precision=bf16") if "algo=dqn" not in overrides else compose([*overrides, "precision=bf16"])
-    [final] = train([cfg], [tmp_run])
+    [final] = train(population([cfg], [tmp_run]))
     s = summary(tmp_run)
     assert final is not None and math.isfinite(final) and s["status"] == "finished" and s["precision"] == "bf16"
     df = pd.read_csv(tmp_run / "train.csv")
@@ -88,9 +92,9 @@ def test_bf16_population_member_matches_lone_run_bit_for_bit(algo, tmp_path):
     cfgs = [short_cfg(f"algo={algo}", "loss=smse", f"seed={s}", f"loss.T={T}", "precision=bf16", "total_steps=300")
             for s, T in ((1, 3), (2, 20), (3, -5))]
     dirs = [tmp_path / f"pop{i}" for i in range(3)]
-    results = train(cfgs, dirs)
+    results = train(population(cfgs, dirs))
     lone = tmp_path / "lone"
-    [lone_result] = train([cfgs[2]], [lone])
+    [lone_result] = train(population([cfgs[2]], [lone]))
     assert results[2] == lone_result
     for name in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(without_timing(dirs[2] / name), without_timing(lone / name), rtol=0, atol=0)
@@ -101,7 +105,7 @@ def test_bf16_and_fp32_runs_differ_but_stay_close(tmp_path):
     Pendulum run its critic losses stay within a factor of the fp32 run's."""
     runs = {}
     for precision in ("fp32", "bf16"):
-        train([short_cfg("algo=ddpg", "loss=smse", f"precision={precision}")], [tmp_path / precision])
+        train(population([short_cfg("algo=ddpg", "loss=smse", f"precision={precision}")], [tmp_path / precision]))
         runs[precision] = pd.read_csv(tmp_path / precision / "train.csv").critic_loss.iloc[3:]
     assert not runs["fp32"].equals(runs["bf16"])
     ratio = (runs["bf16"] / runs["fp32"]).to_numpy()
@@ -173,7 +177,7 @@ def test_native_bf16_reads_the_cpus_own_flags():
 @pytest.mark.parametrize("precision,native,warned", [("bf16", False, True), ("bf16", True, False),
                                                      ("bf16", None, False), ("fp32", False, False)])
 def test_bf16_on_a_cpu_without_bf16_instructions_warns_with_the_fix(precision, native, warned, monkeypatch, caplog):
-    monkeypatch.setattr("asymq.train.native_bf16", lambda: native)
+    monkeypatch.setattr("asymq.build.native_bf16", lambda: native)
     set_numerics(compose(["env=pendulum", f"precision={precision}"]), torch.device("cpu"))
     slow = [r.getMessage() for r in caplog.records if "precision=bf16 gains no speed here" in r.getMessage()]
     assert bool(slow) == warned
@@ -184,7 +188,7 @@ def test_bf16_on_a_cpu_without_bf16_instructions_warns_with_the_fix(precision, n
 @pytest.mark.parametrize("native", [True, False, None])
 def test_a_segments_machine_records_whether_its_cpu_has_bf16_instructions(native, monkeypatch):
     """The run table marks bf16 runs trained as fp32 products by this field; unreadable flags claim nothing."""
-    monkeypatch.setattr("asymq.recorder.native_bf16", lambda: native)
+    monkeypatch.setattr("asymq.machine.native_bf16", lambda: native)
     m = machine()
     assert m.get("bf16_instructions", "absent") == ("absent" if native is None else native)
 

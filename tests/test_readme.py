@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from asymq.config import compose
+from asymq.rundir import population
 from asymq.train import train
 from conftest import SHORT, summary
 
@@ -25,7 +26,7 @@ def test_readme_new_loss_example_trains(tmp_path, monkeypatch):
     (conf / "expectile.yaml").write_text(yaml.replace("asymq.losses.Expectile", "my_losses.Expectile"))
     monkeypatch.syspath_prepend(str(tmp_path))
     cfg = compose([f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "loss=expectile", "loss.tau=0.8", *SHORT])
-    [final] = train([cfg], [tmp_path / "run"])
+    [final] = train(population([cfg], [tmp_path / "run"]))
     assert final is not None and summary(tmp_path / "run")["status"] == "finished"
     df = pd.read_csv(tmp_path / "run" / "train.csv")
     assert math.isclose(df.w_max.iloc[-1] / df.w_min.iloc[-1], 0.8 / 0.2, rel_tol=1e-5)

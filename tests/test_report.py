@@ -26,6 +26,7 @@ from asymq.report.figures import bias_curves, return_vs_T_figure
 from asymq.report.iqm import iqm_ci
 from asymq.report.runs import load
 from asymq.report.tables import final_stats, iqm_stats
+from asymq.rundir import population
 from asymq.train import train
 
 from conftest import short_cfg
@@ -117,7 +118,7 @@ def real(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("real")
     cfgs = [short_cfg("loss=smse_star", f"seed={s}", "total_steps=300", "eval_every=150", "eval_episodes=1")
             for s in (1, 2)]
-    train(cfgs, [root / "s1", root / "s2"])
+    train(population(cfgs, [root / "s1", root / "s2"]))
     return root
 
 
@@ -207,7 +208,7 @@ def test_iqm_and_ci_equal_rliable_run_live():
     try:
         from rliable import library, metrics
         point, ci = library.get_interval_estimates({"x": x}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=500)
-    except Exception as err:  # rliable 1.2.0 needs arch < 8, and arch 7 does not import under pandas 3
+    except Exception as err:  # noqa: BLE001 - rliable 1.2.0 needs arch < 8, and arch 7 does not import under pandas 3
         pytest.skip(f"rliable does not run here ({type(err).__name__}: {str(err).splitlines()[0]}); "
                     "test_iqm_and_ci_equal_rliable checks against numbers it computed")
     assert iqm_ci(x, reps=500, seed=3) == pytest.approx((point["x"][0], *ci["x"].ravel()), rel=1e-12)

@@ -9,7 +9,7 @@ import pytest
 
 import asymq
 from asymq.config import NAME_BYTES, short_dirname
-from asymq.train import ConfigError
+from asymq.config import ConfigError
 from conftest import cli, summary
 
 
@@ -74,7 +74,7 @@ def finished_tiny(tmp_path_factory) -> Path:
 
 def test_play_refuses_a_negative_seed_and_a_run_still_training_in_one_sentence(finished_tiny):
     from asymq.play import load_run
-    from asymq.train import lock_run_dir, unlock_run_dir
+    from asymq.rundir import lock_run_dir, unlock_run_dir
 
     with pytest.raises(ConfigError, match=r"seed must be a whole number >= 0 \(got -3\)"):
         load_run(finished_tiny, seed=-3)

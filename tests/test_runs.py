@@ -11,7 +11,9 @@ import torch
 
 from asymq import checkpoint
 from asymq.recorder import EVAL_COLUMNS, TRAIN_COLUMNS
-from asymq.train import ConfigError, train
+from asymq.config import ConfigError
+from asymq.rundir import population
+from asymq.train import train
 from asymq.trainer import Trainer
 
 from conftest import short_cfg, summary, without_timing
@@ -29,7 +31,7 @@ def finished(tmp_path_factory):
     def run(algo: str, loss: str):
         if (algo, loss) not in runs:
             d = tmp_path_factory.mktemp(f"{algo}_{loss}")
-            [final] = train([short_cfg(f"algo={algo}", f"loss={loss}")], [d])
+            [final] = train(population([short_cfg(f"algo={algo}", f"loss={loss}")], [d]))
             runs[algo, loss] = d, final
         return runs[algo, loss]
     return run
@@ -93,7 +95,7 @@ def test_learns_pendulum(algo, steps, tmp_run):
     closest was DDPG seed 2, −399 at 9k (seed 1, the test's: −336 at 7k)."""
     cfg = short_cfg(f"algo={algo}", "loss=smse", f"total_steps={steps}", "algo.learning_starts=1000",
                     "eval_every=1000", "eval_episodes=5", "log_every=1000")
-    train([cfg], [tmp_run])
+    train(population([cfg], [tmp_run]))
     best = summary(tmp_run)["best_eval_return"]
     assert best > -400, f"{algo} reached only {best:.0f}"
 
@@ -102,11 +104,11 @@ def test_learns_pendulum(algo, steps, tmp_run):
 def test_same_seed_same_csv(algo, loss, tmp_path):
     runs = [tmp_path / "a", tmp_path / "b"]
     for d in runs:
-        train([short_cfg(f"algo={algo}", f"loss={loss}")], [d])
+        train(population([short_cfg(f"algo={algo}", f"loss={loss}")], [d]))
     for name in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(without_timing(runs[0] / name), without_timing(runs[1] / name))
     other = tmp_path / "c"
-    train([short_cfg(f"algo={algo}", f"loss={loss}", "seed=2")], [other])
+    train(population([short_cfg(f"algo={algo}", f"loss={loss}", "seed=2")], [other]))
     assert not without_timing(other / "train.csv").equals(without_timing(runs[0] / "train.csv"))
 
 
@@ -116,9 +118,9 @@ def test_population_member_matches_lone_run(tmp_path):
     settings = [("seed=1", "loss.T=3"), ("seed=2", "loss.T=20"), ("seed=3", "loss.T=-5")]
     cfgs = [short_cfg("algo=td3", "loss=smse_star", *s) for s in settings]
     pop_dirs = [tmp_path / f"pop{i}" for i in range(3)]
-    results = train(cfgs, pop_dirs)
+    results = train(population(cfgs, pop_dirs))
     lone = tmp_path / "lone"
-    [lone_result] = train([short_cfg("algo=td3", "loss=smse_star", *settings[1])], [lone])
+    [lone_result] = train(population([short_cfg("algo=td3", "loss=smse_star", *settings[1])], [lone]))
     assert results[1] == lone_result
     for name in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(without_timing(pop_dirs[1] / name), without_timing(lone / name), rtol=0, atol=0)
@@ -135,10 +137,10 @@ def test_mixed_loss_population_members_match_lone_runs(precision, tmp_path):
     cfgs = [short_cfg("algo=ddpg", f"loss={loss}", f"seed={i + 1}", f"precision={precision}", "total_steps=300")
             for i, loss in enumerate(losses)]
     pop_dirs = [tmp_path / f"pop_{loss}" for loss in losses]
-    results = train(cfgs, pop_dirs)
+    results = train(population(cfgs, pop_dirs))
     for i in (0, 2, 3):
         lone = tmp_path / f"lone_{losses[i]}"
-        [lone_result] = train([cfgs[i]], [lone])
+        [lone_result] = train(population([cfgs[i]], [lone]))
         assert results[i] == lone_result
         for name in ("train.csv", "eval.csv"):
             pd.testing.assert_frame_equal(without_timing(pop_dirs[i] / name), without_timing(lone / name),
@@ -164,35 +166,35 @@ def test_mixed_loss_member_resumes_alone(tmp_path, monkeypatch):
     monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
     for group_cfgs, group_dirs in [(cfgs, packed), ([cfgs[0]], [lone[0]]), ([cfgs[1]], [lone[1]])]:
         with pytest.raises(Crash):
-            train(group_cfgs, group_dirs)
+            train(population(group_cfgs, group_dirs))
     monkeypatch.setattr(Trainer, "save_checkpoint", original_save)
     states = [checkpoint.load(d / checkpoint.FILE) for d in packed]
     assert states[0]["agent"]["loss"] == {} and set(states[1]["agent"]["loss"]) == {"T", "updates"}
-    for cfg, p, l in zip(cfgs, packed, lone):
-        train([cfg], [p])  # the packed member, resumed on its own
-        train([cfg], [l])
+    for cfg, p, alone in zip(cfgs, packed, lone):
+        train(population([cfg], [p]))  # the packed member, resumed on its own
+        train(population([cfg], [alone]))
         assert summary(p)["resumed_from_step"] == 300
         for name in ("train.csv", "eval.csv"):
-            pd.testing.assert_frame_equal(without_timing(p / name), without_timing(l / name), rtol=0, atol=0)
+            pd.testing.assert_frame_equal(without_timing(p / name), without_timing(alone / name), rtol=0, atol=0)
 
 
 def test_population_rejects_runs_of_another_shape(tmp_path):
     with pytest.raises(ConfigError, match="differ only in seed and loss, not in algo"):
-        train([short_cfg("algo=ddpg"), short_cfg("algo=td3")], [tmp_path / "a", tmp_path / "b"])
+        train(population([short_cfg("algo=ddpg"), short_cfg("algo=td3")], [tmp_path / "a", tmp_path / "b"]))
 
 
 def test_divergent_member_fails_alone(tmp_path):
     """T so small that -td/T overflows: that member's loss is NaN at its first update."""
     cfgs = [short_cfg("seed=1", "loss.T=3"), short_cfg("seed=2", "loss.T=1e-45", "loss.clip=null")]
     dirs = [tmp_path / "ok", tmp_path / "nan"]
-    results = train(cfgs, dirs)
+    results = train(population(cfgs, dirs))
     assert results[0] is not None and results[1] is None
     bad = summary(dirs[1])
     assert bad["status"] == "failed" and "NaN or infinite at step 202" in bad["error"]
     assert (dirs[1] / "train.csv").exists() and not (dirs[1] / "model.pt").exists()
     assert summary(dirs[0])["status"] == "finished" and (dirs[0] / "model.pt").exists()
     lone = tmp_path / "lone"
-    train([short_cfg("seed=1", "loss.T=3")], [lone])
+    train(population([short_cfg("seed=1", "loss.T=3")], [lone]))
     pd.testing.assert_frame_equal(without_timing(dirs[0] / "eval.csv"), without_timing(lone / "eval.csv"))
 
 
@@ -214,7 +216,7 @@ def test_checkpoint_holds_everything_and_resume_continues(tmp_run, monkeypatch):
 
     monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
     with pytest.raises(Crash):
-        train([cfg], [tmp_run])
+        train(population([cfg], [tmp_run]))
     assert summary(tmp_run)["status"] == "failed"
     monkeypatch.setattr(Trainer, "save_checkpoint", original_save)
 
@@ -227,7 +229,7 @@ def test_checkpoint_holds_everything_and_resume_continues(tmp_run, monkeypatch):
                       credit=self.credit)
 
     monkeypatch.setattr(Trainer, "load_checkpoints", load_and_look)
-    [final] = train([cfg], [tmp_run])
+    [final] = train(population([cfg], [tmp_run]))
     assert final is not None and loaded["step"] == 300 and loaded["credit"] == saved["credit"]
     a, b = list(_tensors(saved["agent"])), list(_tensors(loaded["agent"]))
     assert len(a) == len(b) > 20 and all(torch.equal(x, y) for x, y in zip(a, b))
@@ -263,7 +265,7 @@ def test_buffer_survives_the_checkpoint(tmp_run, monkeypatch):
 
     monkeypatch.setattr(Trainer, "save_checkpoint", save_then_crash)
     with pytest.raises(Crash):
-        train([cfg], [tmp_run])
+        train(population([cfg], [tmp_run]))
     state = checkpoint.load(tmp_run / checkpoint.FILE)
     stream = state["buffer"]["streams"][0]
     n = stream["obs"].shape[0]
@@ -274,10 +276,10 @@ def test_buffer_survives_the_checkpoint(tmp_run, monkeypatch):
 
 
 def test_finished_run_is_not_overwritten(tmp_run):
-    train([short_cfg()], [tmp_run])
+    train(population([short_cfg()], [tmp_run]))
     before = {p.name: p.read_bytes() for p in tmp_run.rglob("*") if p.is_file()}
     with pytest.raises(ConfigError, match="already holds a finished run"):
-        train([short_cfg("loss.T=3")], [tmp_run])
+        train(population([short_cfg("loss.T=3")], [tmp_run]))
     after = {p.name: p.read_bytes() for p in tmp_run.rglob("*") if p.is_file()}
     assert before == after
 
@@ -285,9 +287,9 @@ def test_finished_run_is_not_overwritten(tmp_run):
 def test_resume_with_other_settings_is_refused(tmp_run, monkeypatch):
     monkeypatch.setattr(Trainer, "save_checkpoint", _save_and_crash(Trainer.save_checkpoint))
     with pytest.raises(Crash):
-        train([short_cfg("checkpoint_every=300")], [tmp_run])
+        train(population([short_cfg("checkpoint_every=300")], [tmp_run]))
     with pytest.raises(ConfigError, match=r"other settings \(loss.T\)"):
-        train([short_cfg("checkpoint_every=300", "loss.T=3")], [tmp_run])
+        train(population([short_cfg("checkpoint_every=300", "loss.T=3")], [tmp_run]))
 
 
 def _save_and_crash(original):
@@ -298,12 +300,12 @@ def _save_and_crash(original):
 
 
 def test_a_run_dir_in_use_is_refused(tmp_run):
-    from asymq.train import lock_run_dir
+    from asymq.rundir import lock_run_dir
     held = lock_run_dir(tmp_run)
     with pytest.raises(ConfigError, match="another process is training in"):
-        train([short_cfg()], [tmp_run])
+        train(population([short_cfg()], [tmp_run]))
     held.close()
-    train([short_cfg()], [tmp_run])
+    train(population([short_cfg()], [tmp_run]))
     assert summary(tmp_run)["status"] == "finished"
 
 
@@ -313,9 +315,9 @@ def test_restart_without_checkpoint_keeps_other_settings_records(tmp_run, monkey
         raise Crash
     monkeypatch.setattr(Trainer, "_finish", crash)
     with pytest.raises(Crash):
-        train([short_cfg()], [tmp_run])
+        train(population([short_cfg()], [tmp_run]))
     monkeypatch.undo()
     with pytest.raises(ConfigError, match=r"other settings \(seed\)"):
-        train([short_cfg("seed=5")], [tmp_run])
-    train([short_cfg()], [tmp_run])
+        train(population([short_cfg("seed=5")], [tmp_run]))
+    train(population([short_cfg()], [tmp_run]))
     assert list(pd.read_csv(tmp_run / "train.csv").step) == [100, 200, 300, 400, 500]

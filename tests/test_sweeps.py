@@ -10,7 +10,8 @@ from hydra import initialize_config_dir
 from omegaconf import OmegaConf
 
 from asymq.config import CONF_DIR, compose
-from asymq.train import validate, wandb_group
+from asymq.build import wandb_group
+from asymq.checks import validate
 from hydra_plugins.asymq_plugins.union_sweeper import expand
 
 from conftest import SHORT, SMALL_NETS, cli, summary

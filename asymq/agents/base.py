@@ -8,17 +8,19 @@ equals E separate Adams (Adam is elementwise).
 from __future__ import annotations
 
 import copy
-from typing import Callable
+from contextlib import nullcontext
+from typing import Callable, ContextManager
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 
-from asymq import checkpoint, seeding
+from asymq import seeding
 from asymq.buffer import Batch
 from asymq.envs import EnvSpec
 from asymq.losses import CriticLoss
 from asymq.optim import LeanAdam
+from asymq.tree import member_slice, stack_members
 
 TARGETS = ("min", "mean")
 
@@ -177,11 +179,16 @@ class Agent(nn.Module):
         """Whether the policy learns at ``step`` (every policy_frequency env steps; never for DQN)."""
         return self.has_actor and step % self.policy_frequency == 0
 
-    def update(self, sample: Callable[[], Batch], step: int, n_updates: int) -> dict[str, Tensor]:
-        """``n_updates`` critic updates on fresh batches, then the policy if ``step`` is due."""
-        metrics, batch = self.update_critic(sample, step, n_updates)
+    def update(self, sample: Callable[[], Batch], step: int, n_updates: int,
+               around: Callable[[str], ContextManager] = lambda part: nullcontext()) -> dict[str, Tensor]:
+        """``n_updates`` critic updates on fresh batches, then the policy if ``step`` is due. Each
+        part runs inside ``around("critic")`` / ``around("policy")``: the FLOP counter's hook
+        (components.FlopCount), so it counts this very order of calls."""
+        with around("critic"):
+            metrics, batch = self.update_critic(sample, step, n_updates)
         if batch is not None and self.policy_due(step):
-            metrics.update(self.update_actor(batch.obs))
+            with around("policy"):
+                metrics.update(self.update_actor(batch.obs))
         return metrics
 
     def update_critic(self, sample: Callable[[], Batch], step: int, n_updates: int) -> tuple[dict[str, Tensor], Batch | None]:
@@ -243,13 +250,13 @@ class Agent(nn.Module):
         members of one population may use different losses."""
         state = {"model": self.network_state(), "optims": {k: o.state_dict() for k, o in self.optims.items()},
                  "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()}}
-        return {**checkpoint.member_slice(state, e), "loss": self.loss.member_state(e)}
+        return {**member_slice(state, e), "loss": self.loss.member_state(e)}
 
     def load_member_checkpoints(self, states: list[dict]) -> None:
         """Inverse of member_checkpoint over the population's members."""
         # (checkpoints written before the loss state moved out of "model" keep it there as loss.*)
         losses = [s.get("loss", {k[5:]: v for k, v in s["model"].items() if k.startswith("loss.")}) for s in states]
-        state = checkpoint.stack_members([{k: v for k, v in s.items() if k != "loss"} for s in states])
+        state = stack_members([{k: v for k, v in s.items() if k != "loss"} for s in states])
         missing, unexpected = self.load_state_dict(state["model"], strict=False)
         if unexpected or any(not k.startswith("loss.") for k in missing):
             raise RuntimeError(f"checkpoint does not fit this agent (missing {missing}, unexpected {unexpected})")

@@ -1,5 +1,5 @@
 """``launcher=packed`` / ``launcher=packed_slurm``: a sweep's jobs that share one shape (everything
-but seed and loss, ``asymq.train.shape_key``) train as populations, one process and one
+but seed and loss, ``asymq.rundir.shape_key``) train as populations, one process and one
 batched update per pack (docs/design.md#packing).
 
     python -m asymq -m loss.T=3,5,10,20,50 seed=1,2,3,4,5 launcher=packed
@@ -36,6 +36,11 @@ from hydra.core.utils import JobReturn, JobStatus, configure_log, filter_overrid
 from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
+
+from asymq import checkpoint
+from asymq.config import ConfigError
+from asymq.recorder import DamagedFile, read_summary
+from asymq.rundir import Member, RunFailed, config_diff, finished_run, shape_key
 
 log = logging.getLogger(__name__)
 MAX_MEMBERS = 10  # the default of hydra.launcher.max_members (conf/launcher/_packing.yaml states it too)
@@ -80,8 +85,6 @@ class Job:
 
 
 def compose_job(hydra_context: HydraContext, master: DictConfig, overrides: Sequence[str], idx: int) -> Job:
-    from asymq.train import shape_key
-
     config = hydra_context.config_loader.load_sweep_config(master, list(overrides))
     with open_dict(config):
         config.hydra.job.id = idx
@@ -115,8 +118,6 @@ def why_alone(job: Job, others: List[Job]) -> str:
         return "its config does not resolve"
     if not others:
         return "it is the only job"
-    from asymq.train import config_diff, shape_key
-
     mine = shape_key(task_config(job.config))
     diffs = [config_diff(mine, shape_key(task_config(o.config))) for o in others if o.key is not None]
     if not diffs:
@@ -206,8 +207,6 @@ def _job_return(job: Job, status: JobStatus, value: Any) -> JobReturn:
 def _finished(run_dir: Path) -> Any:
     """The run dir's FinishedRun, or None; None too where its files are damaged, so that the job
     trains and ``train`` refuses it in one sentence (logged as that pack's error)."""
-    from asymq.train import ConfigError, finished_run
-
     try:
         return finished_run(run_dir)
     except ConfigError:
@@ -216,9 +215,6 @@ def _finished(run_dir: Path) -> Any:
 
 def _resume_step(run_dir: Path) -> Optional[int]:
     """The step a run dir's checkpoint is at (None: it has none), from its summary (-1: unknown)."""
-    from asymq import checkpoint
-    from asymq.recorder import DamagedFile, read_summary
-
     if not checkpoint.exists(run_dir):
         return None
     try:
@@ -248,7 +244,7 @@ def run_pack(pack: List[Job]) -> List[JobReturn]:
     """Train the jobs of one pack as populations and return their JobReturns in pack order.
     Jobs whose run directory holds a finished run are skipped (a relaunched sweep); the rest
     train as one population per checkpoint step (normally all resume from the same step)."""
-    from asymq.train import ConfigError, RunFailed, train
+    from asymq.train import train  # torch and the environments: only in the process that trains
 
     setup_globals()
     returns: Dict[int, JobReturn] = {}
@@ -268,12 +264,12 @@ def run_pack(pack: List[Job]) -> List[JobReturn]:
         try:
             if len(jobs) > 1:
                 log.info("training %d runs as one population: %s", len(jobs), describe(jobs))
-            results = train([task_config(j.config) for j in jobs], [Path(j.run_dir) for j in jobs],
-                            [list(j.config.hydra.overrides.task) for j in jobs], [j.config.hydra for j in jobs])
+            results = train([Member(task_config(j.config), Path(j.run_dir), list(j.config.hydra.overrides.task),
+                                    j.config.hydra) for j in jobs])
         except ConfigError as err:  # bad input: every member of the pack fails with the message
             log.error("%s", err)
             results = [_picklable(err)] * len(jobs)
-        except Exception as err:  # noqa: BLE001 - recorded per member; the other packs go on
+        except Exception as err:
             log.exception("pack %s failed", describe(jobs))
             results = [_picklable(err)] * len(jobs)
         finally:

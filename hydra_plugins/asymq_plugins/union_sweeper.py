@@ -12,7 +12,7 @@ over a temperature grid.
 Precedence per key: ``params`` < a grid < the command line (``sweep=table1 seed=1`` runs one
 seed). Jobs that two grids both produce run once. It is the sweeper of every ``--multirun``
 (conf/config.yaml): before the first job starts it composes every job's config and checks it as a
-lone run would be (``asymq.train.validate``), so a bad value is one sentence naming its job, not an
+lone run would be (``asymq.checks.validate``), so a bad value is one sentence naming its job, not an
 error after the good jobs trained. Everything else is Hydra's basic sweeper.
 """
 # No "from __future__ import annotations": Hydra executes plugin modules outside sys.modules,
@@ -54,7 +54,8 @@ def check_jobs(jobs: List[List[str]], arguments: List[str], load: Any) -> Option
                 "seed=range(1,1); give every swept key at least one value.")
     from omegaconf import open_dict
 
-    from asymq.train import ConfigError, validate  # imports torch: only once a sweep is about to run
+    from asymq.checks import validate  # imports torch: only once a sweep is about to run
+    from asymq.config import ConfigError
     for i, job in enumerate(jobs):
         try:
             cfg = load(list(job))
