@@ -12,7 +12,8 @@ Stacked frames (Atari) are stored once: a row keeps only the newest frame and it
 episode, and a stack is rebuilt from the rows before it at sample time, padded with the
 episode's first frame as gymnasium's FrameStackObservation does. n-step returns are summed at
 sample time, stopping at the episode's end (no bootstrap after a termination, bootstrap from the
-final observation after a truncation) or at the newest row. Bookkeeping is numpy on the CPU;
+final observation after a truncation; an episode a resume cut short ends at the cut, truncated)
+or at the newest row. Bookkeeping is numpy on the CPU;
 storage lives on the training device.
 """
 from __future__ import annotations
@@ -90,8 +91,12 @@ class ReplayBuffer:
         self.ep_t[streams] = episode_t
 
     def start(self, obs: np.ndarray, streams: np.ndarray | None = None) -> None:
-        """First observation of an episode (at the start, or after a resume cut the last one short)."""
+        """First observation of an episode (at the start, or after a resume cut the last one short).
+        An episode under way ends at its last stored transition as truncated: its n-step sums stop
+        there and bootstrap from its last observation, the row before the new episode's first."""
         streams = self._streams if streams is None else streams
+        cut = streams[self.ep_t[streams] > 0]
+        self.ends[torch.as_tensor(cut), torch.as_tensor((self.cur[cut] - 1) % self.rows)] = True
         rows = np.where(self.filled[streams] > 0, (self.cur[streams] + 1) % self.rows, self.cur[streams])
         self._write_obs(obs, streams, rows, np.zeros(len(streams), np.int64))
         self.cur[streams] = rows
@@ -166,7 +171,7 @@ class ReplayBuffer:
         streams = []
         for s in range(e * self.N, (e + 1) * self.N):
             n, k = int(self.filled[s]), int(self.count[s])
-            rows = lambda t: t[s, :n].to("cpu", copy=True)  # noqa: E731  (a copy: a view would save all rows)
+            rows = lambda t: t[s, :n].to("cpu", copy=True)
             fifo = (self.head[s] + torch.arange(k)) % self.rows
             state = {name: rows(getattr(self, name)) for name in ("obs", "action", "reward", "terminated", "ends")}
             if self.t_in_ep is not None:

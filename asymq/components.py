@@ -103,8 +103,9 @@ class Component:
 
 
 class Interval:
-    """What one train.csv row summarises: episodes that ended and update metrics, summed on the
-    device (no host sync per update)."""
+    """What one train.csv row summarises since ``step``: the episodes that ended and the update
+    metrics, summed on the device (no host sync per update). ``started`` is the clock time it
+    began (a resumed interval's is set back by its training seconds before the stop)."""
 
     def __init__(self, members: int, step: int, started: float) -> None:
         self.step, self.started = step, started
@@ -125,19 +126,52 @@ class Interval:
     def means(self) -> dict[str, np.ndarray]:
         return {k: (v / self.counts[k]).cpu().numpy() for k, v in self.sums.items()}
 
+    def member_state(self, e: int, now: float) -> dict:
+        """Member e's share, for its checkpoint: the start, the training seconds so far, its
+        episodes, its metric sums and the counts."""
+        return {"step": self.step, "seconds": now - self.started, "episodes": [list(x) for x in self.episodes[e]],
+                "sums": {k: v[e].to("cpu", copy=True) for k, v in self.sums.items()}, "counts": dict(self.counts)}
+
+    @classmethod
+    def resumed(cls, states: list[dict], now: float, device: torch.device) -> Interval:
+        """The interval whose member states (one per member) the checkpoints hold, timed on from ``now``."""
+        first = states[0]
+        interval = cls(len(states), first["step"], now - first["seconds"])
+        interval.episodes = [[(float(r), int(n)) for r, n in s["episodes"]] for s in states]
+        interval.sums = {k: torch.stack([s["sums"][k] for s in states]).to(device) for k in first["sums"]}
+        interval.counts = dict(first["counts"])
+        return interval
+
 
 class TrainLog(Component):
     """A train.csv row per member every ``log_every`` steps: the episodes that ended, the means of
-    the update metrics (T and α as their current value) and the training steps/s."""
+    the update metrics (T and α as their current value) and the training steps/s. The open
+    interval goes into the checkpoint, so that the first row after a resume is as whole as an
+    uninterrupted run's: its episodes and metrics since the last row, before the stop and after."""
+
+    name = "train_log"
 
     def __init__(self, pop: Population, every: EverySteps, step: int, clock: Clock) -> None:
         super().__init__(every)
         self.pop, self.clock = pop, clock
+        self.loaded: dict[int, dict] = {}  # each member's checkpointed interval, until the loop starts
         self.start(step)
 
     def start(self, step: int) -> None:
-        """Begin an interval at ``step`` (the loop calls it when it starts, after a resume's loading)."""
-        self.interval = Interval(len(self.pop.seeds), step, self.clock.now())
+        """Begin an interval at ``step`` (the loop calls it when it starts, after a resume's loading).
+        On a resume, go on with the interval the checkpoints hold instead, where every member's holds
+        the same one (older checkpoints hold none: the first row then covers the steps since the resume)."""
+        states, self.loaded = [self.loaded.get(e) for e in range(len(self.pop.seeds))], {}
+        if all(states) and all(s["step"] == states[0]["step"] and s["counts"] == states[0]["counts"] for s in states):
+            self.interval = Interval.resumed(states, self.clock.now(), self.pop.agent.device)
+        else:
+            self.interval = Interval(len(self.pop.seeds), step, self.clock.now())
+
+    def state_dict(self, e: int) -> dict:
+        return self.interval.member_state(e, self.clock.now())
+
+    def load_state_dict(self, e: int, state: dict) -> None:
+        self.loaded[e] = state
 
     def add_episode(self, e: int, episode_return: float, length: int) -> None:
         self.interval.episodes[e].append((episode_return, length))

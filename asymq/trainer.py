@@ -181,7 +181,7 @@ class Trainer:
 
     def load_checkpoints(self, states: list[dict]) -> None:
         """Resume from the members' checkpoints (all at the step the trainer was built at)."""
-        state = stack_members([{k: v for k, v in s.items() if k != "agent"} for s in states])
+        state = stack_members([{k: s[k] for k in ("step", "credit", "replay_gens")} for s in states])
         assert int(state["step"]) == self.step, "build the Trainer at the checkpoints' step"
         self.credit = Fraction(*state["credit"])
         self.agent.load_member_checkpoints([s["agent"] for s in states])

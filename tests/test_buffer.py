@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from asymq import checkpoint
 from asymq.buffer import ReplayBuffer
 
 CPU = torch.device("cpu")
@@ -156,3 +157,45 @@ def test_one_step_path_equals_the_general_sampler():
     check_transitions(lean)
     for a, b in zip(lean, general):
         assert a.dtype == b.dtype and torch.equal(a, b)
+
+
+def n_step_targets(buffer, gamma, n_step, draws=4096):
+    """Every stored transition's n-step target, keyed by its observation (unique here): (reward sum,
+    discount, observation bootstrapped from), read off one batch large enough to draw them all."""
+    b = buffer.sample(draws, gens(0), gamma, n_step)
+    return {tuple(b.obs[0, i].tolist()): (float(b.reward[0, i]), float(b.discount[0, i]), tuple(b.next_obs[0, i].tolist()))
+            for i in range(draws)}
+
+
+def test_resume_cut_ends_the_episode_for_n_step_returns(tmp_path):
+    """A resume cuts the open episode short: with n = 3 its last transitions sum rewards up to the
+    cut only and bootstrap from its last stored observation, as at a truncation. The buffer goes
+    through the trainer's path: member_state into a checkpoint file, a new buffer, load, start.
+    (Unfixed, the last two sums ran on through a stale row of 7 into the new episode's 100:
+    R = 3.25 and 29.5 instead of 1.5 and 1.)"""
+    def step(buffer, reward, next_obs, done=False, reset_obs=0.0):
+        buffer.add(np.zeros((1, 1)), np.array([reward]), np.array([False]), np.array([[next_obs]]),
+                   np.array([done]), np.array([[reset_obs]]))
+
+    old = ReplayBuffer(1, 8, (1,), (1,), CPU)  # 8 rows: the ring wraps, rows keep stale rewards
+    old.start(np.array([[0.0]]))
+    for i in range(1, 7):  # episode 1: six rewards of 7, truncated; observations 0..6 in rows 0..6
+        step(old, 7.0, i, done=i == 6, reset_obs=10.0)
+    for i in (11, 12, 13):  # episode 2 (rows 7, 0, 1, its last observation in row 2), cut by the resume
+        step(old, 1.0, i)
+    checkpoint.save(tmp_path / "checkpoint.pt", {"buffer": old.member_state(0)})
+
+    new = ReplayBuffer(1, 8, (1,), (1,), CPU)  # as the Trainer: built and started, loaded, started again
+    new.start(np.array([[-1.0]]))
+    new.load_member_state(0, checkpoint.load(tmp_path / "checkpoint.pt")["buffer"])
+    new.start(np.array([[20.0]]))
+    for i in (21, 22):  # episode 3: rewards of 100
+        step(new, 100.0, i)
+
+    assert n_step_targets(new, 0.5, 3) == {
+        (10.0,): (1 + 0.5 + 0.25, 0.125, (13.0,)),
+        (11.0,): (1 + 0.5, 0.25, (13.0,)),
+        (12.0,): (1.0, 0.5, (13.0,)),
+        (20.0,): (100 + 50, 0.25, (22.0,)),  # the newest row ends the sum as before
+        (21.0,): (100.0, 0.5, (22.0,)),
+    }
