@@ -248,7 +248,7 @@ class BiasMeter:
             pool, sim_steps = self._explore(agent, rngs, gens), int(self.cfg.transitions)
         n = pool.obs.shape[1]
         pick = np.stack([rng.choice(n, size=P, replace=P > n) for rng in rngs])
-        take = lambda x: np.stack([x[e, pick[e]] for e in range(self.E)])  # noqa: E731
+        take = lambda x: np.stack([x[e, pick[e]] for e in range(self.E)])
         return Pairs(take(pool.obs), take(pool.action), take(pool.state)), sim_steps
 
     def _play(self, rngs: list[np.random.Generator]) -> tuple[list[list[gym.Env]], np.ndarray]:
@@ -280,7 +280,7 @@ class BiasMeter:
             rec_act.append(action)
             self._step(play, obs, action)
         T = int(self.cfg.transitions)
-        flat = lambda x: np.stack(x, 1).reshape(self.E, -1, *x[0].shape[2:])[:, :T]  # noqa: E731
+        flat = lambda x: np.stack(x, 1).reshape(self.E, -1, *x[0].shape[2:])[:, :T]
         return Pairs(flat(rec_obs), flat(rec_act), flat(rec_state))
 
     def _monte_carlo(self, agent: Measured, pairs: Pairs, gens: list[torch.Generator]) -> tuple[np.ndarray, int, int]:

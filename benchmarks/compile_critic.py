@@ -32,7 +32,7 @@ def main() -> None:
     agent = agent_for(["algo=ddpg", "loss=smse", "env=hopper", f"precision={args.precision}"], spec, device,
                       args.members)
     gens = seeding.generators(list(range(args.members)), "replay", device)
-    sample = lambda: buffer.sample(256, gens, agent.gamma)  # noqa: E731
+    sample = lambda: buffer.sample(256, gens, agent.gamma)
 
     def critic_loss(batch):
         with torch.no_grad():

@@ -36,7 +36,7 @@ def cleanrl_style_sps(steps: int, warmup: int = 1000, T: float = 3.0, seed: int 
     actor_t, qf_t = copy.deepcopy(actor), copy.deepcopy(qf)
     q_opt, a_opt = torch.optim.Adam(qf.parameters(), lr=3e-4), torch.optim.Adam(actor.parameters(), lr=3e-4)
     n = warmup + steps
-    O, O2, A = np.zeros((n, od), np.float32), np.zeros((n, od), np.float32), np.zeros((n, ad), np.float32)
+    Obs, Obs2, A = np.zeros((n, od), np.float32), np.zeros((n, od), np.float32), np.zeros((n, ad), np.float32)
     R, D = np.zeros(n, np.float32), np.zeros(n, np.float32)
     t0 = time.perf_counter()
     for g in range(n):
@@ -49,11 +49,11 @@ def cleanrl_style_sps(steps: int, warmup: int = 1000, T: float = 3.0, seed: int 
                 a = torch.tanh(actor(torch.Tensor(obs[None])))[0]
                 a = (a + torch.normal(0.0, 0.1, size=a.shape)).clamp(-1, 1).numpy()
         o2, r, term, trunc, _ = env.step(a)
-        O[g], O2[g], A[g], R[g], D[g] = obs, o2, a, r, term
+        Obs[g], Obs2[g], A[g], R[g], D[g] = obs, o2, a, r, term
         obs = env.reset()[0] if term or trunc else o2
         if g > warmup:
             idx = np.random.randint(0, g + 1, 256)
-            o, a_, r_, o2_, d_ = (torch.Tensor(x[idx]) for x in (O, A, R, O2, D))
+            o, a_, r_, o2_, d_ = (torch.Tensor(x[idx]) for x in (Obs, A, R, Obs2, D))
             with torch.no_grad():
                 y = r_ + (1 - d_) * 0.99 * qf_t(torch.cat([o2_, torch.tanh(actor_t(o2_))], 1)).view(-1)
             td = y - qf(torch.cat([o, a_], 1)).view(-1)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -57,3 +58,26 @@ def wandb_records(run_dir: Path) -> list:
     """The records of a run directory's W&B runs (asymq's own reader of the .wandb files)."""
     from asymq.recorder import wandb_records as read
     return read(run_dir)
+
+
+REPO = Path(__file__).parents[1]
+
+
+@pytest.fixture(scope="module")
+def slurm():
+    """The local SLURM cluster of test_slurm.py and test_packing.py (scripts/local_slurm.sh): started
+    or reconfigured for the module, stopped afterwards unless it was already up."""
+    running = shutil.which("sinfo") and subprocess.run(["sinfo", "-h"], capture_output=True).returncode == 0
+    try:
+        out = subprocess.run([str(REPO / "scripts" / "local_slurm.sh"), "start"], capture_output=True, text=True,
+                             timeout=600)
+        failed = out.returncode != 0 and f"SLURM could not start here: {(out.stderr or out.stdout).strip()[-300:]}"
+    except (OSError, subprocess.TimeoutExpired) as err:
+        failed = f"SLURM could not start here: {err}"
+    if failed:
+        if os.environ.get("ASYMQ_REQUIRE_SLURM") == "1":
+            pytest.fail(failed)
+        pytest.skip(failed)
+    yield
+    if not running:
+        subprocess.run([str(REPO / "scripts" / "local_slurm.sh"), "stop"], capture_output=True)

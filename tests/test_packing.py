@@ -216,5 +216,3 @@ def test_packed_slurm_sweep_is_two_jobs_of_two(slurm, tmp_path):
         assert s["status"] == "finished" and s["members"] == 2 and (p / ".hydra" / "config.yaml").exists()
         assert list(pd.read_csv(p / "train.csv").step) == [100, 200, 300, 400]
 
-
-from test_slurm import slurm  # noqa: E402,F401  (the module-scoped local-cluster fixture)

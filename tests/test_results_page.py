@@ -268,7 +268,7 @@ def test_the_parity_rule_is_an_equivalence_test(fp32, shift, words):
     import pandas as pd
 
     from asymq.report.results import precision_checks
-    arm = lambda precision, r: {"env": "hopper", "env_id": "Hopper-v4", "algo": "ddpg", "loss": "smse", "T": 3.0,  # noqa: E731
+    arm = lambda precision, r: {"env": "hopper", "env_id": "Hopper-v4", "algo": "ddpg", "loss": "smse", "T": 3.0,
                                 "precision": precision, "method": f"smse {precision}", "n": 5, "returns": r,
                                 **{f"m_{k}": r for k in ("final", "last10", "auc")},
                                 "mean": r.mean(), "std": r.std(ddof=1), "arithmetic": None}

@@ -6,7 +6,6 @@ where that is a failure."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -20,25 +19,6 @@ from conftest import SMALL_NETS, summary
 ROOT = Path(__file__).parents[1]
 pytestmark = pytest.mark.xdist_group("slurm")  # one worker owns the cluster
 SHORT = ["debug=tiny", SMALL_NETS, "algo.learning_starts=300", "eval_every=1000", "eval_episodes=1"]
-
-
-@pytest.fixture(scope="module")
-def slurm():
-    """Start (or reconfigure) the local cluster; stop it afterwards unless it was already up."""
-    running = shutil.which("sinfo") and subprocess.run(["sinfo", "-h"], capture_output=True).returncode == 0
-    try:
-        out = subprocess.run([str(ROOT / "scripts" / "local_slurm.sh"), "start"], capture_output=True, text=True,
-                             timeout=600)
-        failed = out.returncode != 0 and f"SLURM could not start here: {(out.stderr or out.stdout).strip()[-300:]}"
-    except (OSError, subprocess.TimeoutExpired) as err:
-        failed = f"SLURM could not start here: {err}"
-    if failed:
-        if os.environ.get("ASYMQ_REQUIRE_SLURM") == "1":
-            pytest.fail(failed)
-        pytest.skip(failed)
-    yield
-    if not running:
-        subprocess.run([str(ROOT / "scripts" / "local_slurm.sh"), "stop"], capture_output=True)
 
 
 def sweep(sweep_dir: Path, *overrides: str) -> subprocess.Popen:
@@ -93,7 +73,7 @@ def test_requeued_job_resumes_in_its_directory(slurm, tmp_path):
     job = summary(run)["slurm_job_id"]
     subprocess.run(["scontrol", "requeue", job], check=True)
     wait_for(lambda: summary(run)["status"] == "interrupted", 60, "the job to stop")
-    state = lambda: subprocess.run(["squeue", "-h", "-j", job, "-o", "%T"], capture_output=True,  # noqa: E731
+    state = lambda: subprocess.run(["squeue", "-h", "-j", job, "-o", "%T"], capture_output=True,
                                    text=True).stdout.strip()
     wait_for(lambda: state() == "PENDING", 60, "SLURM to requeue the job")
     subprocess.run(["scontrol", "update", f"JobId={job}", "StartTime=now"], check=True)  # skip the requeue delay

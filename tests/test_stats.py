@@ -32,7 +32,7 @@ def test_welch_coverage_at_5_seeds_normal_and_bimodal():
     welch_cov = _coverage(stats.welch, a, b, mb - ma)
     assert welch_cov >= 0.93
     # the percentile bootstrap, at 5 seeds, falls short on the same draws: why verdicts do not use it
-    boot = lambda x, y: stats.bootstrap(x, y, reps=400)  # noqa: E731
+    boot = lambda x, y: stats.bootstrap(x, y, reps=400)
     assert _coverage(boot, a[:1000], b[:1000], mb - ma) < 0.91 < welch_cov
 
 

@@ -20,16 +20,16 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib import colormaps  # noqa: E402
-from matplotlib.colors import to_hex  # noqa: E402
-from matplotlib.ticker import FuncFormatter, NullLocator  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib import colormaps
+from matplotlib.colors import to_hex
+from matplotlib.ticker import FuncFormatter, NullLocator
+from omegaconf import OmegaConf
 
-from asymq.report.runs import Runs, with_labels  # noqa: E402
-from asymq.report.tables import learning_curves, steps_label, t_text  # noqa: E402
+from asymq.report.runs import Runs, with_labels
+from asymq.report.tables import learning_curves, steps_label, t_text
 
 Result = tuple[list[Path], list[str]]
 Styles = dict[str, dict[str, str]]  # label → matplotlib line keywords: color, linestyle

@@ -221,7 +221,7 @@ def arithmetic_note(arm: pd.Series, base: pd.Series) -> str:
     a, b = arm.get("arithmetic"), base.get("arithmetic")
     if not isinstance(a, dict) or not isinstance(b, dict) or a == b:
         return ""
-    counts = lambda c: ", ".join(f"{n} {kind}" for kind, n in c.items() if n)  # noqa: E731
+    counts = lambda c: ", ".join(f"{n} {kind}" for kind, n in c.items() if n)
     return f" (bf16 arithmetic differs: {base.method} {counts(b)}; {arm.method} {counts(a)})"
 
 
@@ -427,7 +427,7 @@ def disagreements(comps: list[dict]) -> list[str]:
             out.append(f"- {c['env_id']}, {c['vs']}: the final return's interval {direction(final)} "
                        f"({_interval(c)}), but for the " + ", and for the ".join(other) + ".")
         eq = c.get("equivalence")
-        kind = lambda v: v.split(":")[0].split(",")[0]  # noqa: E731 - "equivalent ...", "below TD3", "not shown ..."
+        kind = lambda v: v.split(":")[0].split(",")[0]
         changed = [k for k in ("last10", "auc") if eq and kind(eq[k]) != kind(eq["final"])]
         if changed:
             out.append(f"- {c['env_id']}, {c['vs']}: the equivalence test gives \"{kind(eq['final'])}\" on the final "
@@ -580,7 +580,8 @@ def campaign_plan(results: Path) -> list[list[str]]:
         what = re.split(r" \(paper Table [14]", comment.split(": ", 1)[-1].split(". ")[0])[0]  # its paper cells have a column
         cells = sorted({(j["env"], j["algo"], j["loss"]) for j in jobs})
         done = [p for p in (results / stage).glob("*/summary.json") if _status(p.parent) == "finished"]
-        paper = "; ".join(f"{a}+{l}: {_paper(e, paper_of(e, a, l))}" for e, a, l in cells if paper_of(e, a, l))
+        paper = "; ".join(f"{a}+{loss}: {_paper(e, paper_of(e, a, loss))}" for e, a, loss in cells
+                          if paper_of(e, a, loss))
         precision = ", ".join(sorted({j["precision"] for j in jobs}))
         rows.append([stage, what, precision, str(len(jobs)), str(len(done)), paper or "–"])
     return rows
@@ -607,7 +608,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
 
     runs = load([results]) if any(results.glob("**/.hydra/config.yaml")) else None
     table = arms(runs) if runs is not None else pd.DataFrame()
-    rel = lambda p: Path(p).resolve().relative_to(page.parent.resolve()).as_posix()  # noqa: E731
+    rel = lambda p: Path(p).resolve().relative_to(page.parent.resolve()).as_posix()
     pub, margin = published(), f"{stats.EQUIVALENCE_MARGIN:.0%}"
     level = f"{stats.LEVEL:.0%}"
     excluded = 0 if runs is None else len(runs.excluded) + len(runs.unreadable)
@@ -677,7 +678,7 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
             lines += block("precision", table=table_md(header, rows), margin=margin, level=level,
                            scope=" ".join(precision_scope(c) for c in checks), untested=untested_bf16(table))
     kinds = ("curves_", "ebr_", "smse_star_T_", "bias_")  # in the order the section's text names them
-    rank = lambda p: next((i for i, k in enumerate(kinds) if p.name.startswith(k)), len(kinds))  # noqa: E731
+    rank = lambda p: next((i for i, k in enumerate(kinds) if p.name.startswith(k)), len(kinds))
     figures = sorted((report_dir / "figures").glob("*.png"), key=lambda p: (rank(p), p.name)) \
         if (report_dir / "figures").is_dir() else []
     if figures:

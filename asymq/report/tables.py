@@ -28,16 +28,16 @@ class Table:
     bold: set[tuple[int, int]] = field(default_factory=set)
 
     def markdown(self) -> str:
-        cell = lambda i, j, s: f"**{s}**" if (i, j) in self.bold and s else s  # noqa: E731
+        cell = lambda i, j, s: f"**{s}**" if (i, j) in self.bold and s else s
         lines = [f"**{self.caption}**", "", "| " + " | ".join(self.header) + " |",
                  "|" + "|".join("---" for _ in self.header) + "|"]
         lines += ["| " + " | ".join(cell(i, j, s) for j, s in enumerate(r)) + " |" for i, r in enumerate(self.rows)]
         return "\n".join(lines) + "\n"
 
     def latex(self) -> str:
-        esc = lambda s: s.replace("\\", "/").replace("&", r"\&").replace("%", r"\%").replace("_", r"\_").replace(  # noqa: E731
+        esc = lambda s: s.replace("\\", "/").replace("&", r"\&").replace("%", r"\%").replace("_", r"\_").replace(
             "#", r"\#").replace("±", r"$\pm$").replace("*", r"$^*$")
-        cell = lambda i, j, s: rf"\textbf{{{esc(s)}}}" if (i, j) in self.bold and s else esc(s)  # noqa: E731
+        cell = lambda i, j, s: rf"\textbf{{{esc(s)}}}" if (i, j) in self.bold and s else esc(s)
         body = [" & ".join(cell(i, j, s) for j, s in enumerate(r)) + r" \\" for i, r in enumerate(self.rows)]
         return "\n".join([r"\begin{table}[t]", r"\centering", rf"\caption{{{esc(self.caption)}}}",
                           rf"\begin{{tabular}}{{l{'r' * (len(self.header) - 1)}}}", r"\toprule",
@@ -147,8 +147,8 @@ def table2(stats: pd.DataFrame) -> Table | None:
     for env_id, g in best.groupby("env_id", sort=True):
         by = g.set_index("family")
         here = swept[swept.env_id == env_id]
-        tried = lambda f: ", ".join(t_text(t) for t in sorted(here[here.family == f]["T"]))  # noqa: E731
-        cell = lambda r, f: f"{t_text(r['T'])} ({mean_std(r['mean'], r['std'])}; T ∈ {{{tried(f)}}})"  # noqa: E731
+        tried = lambda f: ", ".join(t_text(t) for t in sorted(here[here.family == f]["T"]))
+        cell = lambda r, f: f"{t_text(r['T'])} ({mean_std(r['mean'], r['std'])}; T ∈ {{{tried(f)}}})"
         rows.append([env_id, *[cell(by.loc[f], f) if f in by.index else "" for f in fams]])
     return Table("table2_best_temperature", "Table 2 style: best T per env by mean final return, among T of "
                  f"{MIN_SEEDS_FOR_INTERVAL} or more seeds where there are any (its return; the T tried)",
@@ -190,7 +190,7 @@ def table5(runs: Runs) -> Table | None:
 def iqm_stats(runs: Runs, reps: int, seed: int) -> pd.DataFrame:
     """Per (env, group): IQM of the seeds' final returns and its 95% stratified-bootstrap CI."""
     out = []
-    for (env_id, group), g in runs.ok.groupby(["env_id", "group"], sort=True):
+    for (env_id, _group), g in runs.ok.groupby(["env_id", "group"], sort=True):
         point, lo, hi = iqm_ci(g.final_return.to_numpy(), reps=reps, seed=seed)
         out.append({"env_id": env_id, "method": g.method.iloc[0], "n": len(g), "mean": g.final_return.mean(),
                     "std": g.final_return.std(ddof=1), "iqm": point, "ci_low": lo, "ci_high": hi})
