@@ -4,17 +4,21 @@
 finished run's policy (asymq/play.py); ``asymq.record_episode`` writes one evaluation episode of
 an agent to an mp4 (asymq/video.py). They import torch and the rest only when called.
 """
+
 from __future__ import annotations
 
 __version__ = "0.1.0"
 __all__ = ["load_policy", "record_episode", "train_from"]
 
+
 def __getattr__(name: str):
     if name == "load_policy":  # lazily: importing asymq stays free of torch and MuJoCo
         from asymq.play import load_policy
+
         return load_policy
     if name == "record_episode":
         from asymq.video import record_episode
+
         return record_episode
     raise AttributeError(f"module 'asymq' has no attribute {name!r}")
 
@@ -38,8 +42,9 @@ def train_from(overrides: list[str] = (), run_dir=None) -> float | None:
     from asymq.train import train
 
     if isinstance(overrides, str):
-        raise ConfigError(f"train_from takes a list of overrides, not one string: write "
-                          f"train_from({overrides.split()!r}).")
+        raise ConfigError(
+            f"train_from takes a list of overrides, not one string: write train_from({overrides.split()!r})."
+        )
     overrides = list(overrides)
     sentence = problem(overrides)  # the CLI's checks: one sentence where Hydra would print its own
     if sentence:

@@ -1,4 +1,5 @@
 """``python -m asymq k=v ...``: Hydra composes conf/ into one run config and trains it."""
+
 from __future__ import annotations
 
 import logging
@@ -31,8 +32,10 @@ def main(cfg: DictConfig) -> float | None:
     try:
         [result] = train([Member(cfg, run_dir, list(hc.overrides.task), hc)])
     except NoSpace as full:  # its summary.json says failed, with the same sentence
-        print(f"error: {full.sentence}; free space and rerun the same command: it resumes from the last checkpoint.",
-              file=sys.stderr)
+        print(
+            f"error: {full.sentence}; free space and rerun the same command: it resumes from the last checkpoint.",
+            file=sys.stderr,
+        )
         sys.exit(1)
     except FinishedRun as done:
         if hc.mode == RunMode.RUN:

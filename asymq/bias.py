@@ -31,6 +31,7 @@ All simulators of a measurement step together with one batched policy call per s
 measurement draws only from its own random streams and its own envs, so a run's train.csv and
 eval.csv are the same with it on or off.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,13 +49,31 @@ from asymq import envs, seeding
 from asymq.agents.base import as_input, env_actions
 from asymq.agents.dqn import epsilon_greedy
 
-COLUMNS = ("step", "pairs", "rollouts", "method", "q_true_mean", "q_pred_mean", "bias_mean", "bias_std",
-           "normalised_bias", "normalised_bias_std", "bias_over_mean_abs", "q_pred_min_mean", "bias_min_mean",
-           "bias_min_std", "normalised_bias_min", "normalised_bias_min_std", "bias_over_mean_abs_min",
-           "time", "cost_s", "sim_steps")  # bias.csv
+COLUMNS = (
+    "step",
+    "pairs",
+    "rollouts",
+    "method",
+    "q_true_mean",
+    "q_pred_mean",
+    "bias_mean",
+    "bias_std",
+    "normalised_bias",
+    "normalised_bias_std",
+    "bias_over_mean_abs",
+    "q_pred_min_mean",
+    "bias_min_mean",
+    "bias_min_std",
+    "normalised_bias_min",
+    "normalised_bias_min_std",
+    "bias_over_mean_abs_min",
+    "time",
+    "cost_s",
+    "sim_steps",
+)  # bias.csv
 SOURCES = ("fresh", "replay")
-PLAY_ENVS = 8          # envs per member for exploration and on-trajectory play
-CRITIC_CHUNK = 2048    # pairs per critic forward pass
+PLAY_ENVS = 8  # envs per member for exploration and on-trajectory play
+CRITIC_CHUNK = 2048  # pairs per critic forward pass
 REDQ_NORMALISE_FLOOR = 10.0  # normalised bias divides by max(|Q_true|, 10) per pair (REDQ's bias_utils)
 
 
@@ -67,7 +86,7 @@ class Measured(Protocol):
     discrete: bool
     gamma: float
     stochastic_policy: bool  # Q^π of a sampled policy (SAC): soft returns, several rollouts
-    eval_epsilon: float      # on-trajectory play is ε-greedy with this ε (discrete actions)
+    eval_epsilon: float  # on-trajectory play is ε-greedy with this ε (discrete actions)
 
     def greedy(self, obs: Tensor) -> Tensor:
         """The deterministic action [E, n, *act]."""
@@ -103,12 +122,12 @@ def returns_to_go(reward: np.ndarray, end: np.ndarray, gamma: float, horizon: in
     G = np.zeros(reward.shape)
     alive = np.ones(reward.shape, bool)
     complete = np.zeros(reward.shape, bool)
-    complete[..., :max(T - horizon + 1, 0)] = True
+    complete[..., : max(T - horizon + 1, 0)] = True
     for k in range(min(horizon, T)):
-        live = alive[..., :T - k]
-        G[..., :T - k] += live * gamma ** k * reward[..., k:]
+        live = alive[..., : T - k]
+        G[..., : T - k] += live * gamma**k * reward[..., k:]
         ended = end[..., k:]
-        complete[..., :T - k] |= live & ended
+        complete[..., : T - k] |= live & ended
         live &= ~ended
     return G, complete
 
@@ -116,6 +135,7 @@ def returns_to_go(reward: np.ndarray, end: np.ndarray, gamma: float, horizon: in
 @dataclass
 class Pairs:
     """State-action pairs of each member [E, P, ...], with the simulator state to restore."""
+
     obs: np.ndarray
     action: np.ndarray
     state: np.ndarray
@@ -153,19 +173,31 @@ class Reservoir:
 
     def member_state(self, e: int) -> dict:
         items = self.items[e]
-        return {"seen": int(self.seen[e]), **{k: torch.from_numpy(np.stack([it[i] for it in items]))
-                                              for i, k in enumerate(("obs", "action", "state")) if items}}
+        return {
+            "seen": int(self.seen[e]),
+            **{
+                k: torch.from_numpy(np.stack([it[i] for it in items]))
+                for i, k in enumerate(("obs", "action", "state"))
+                if items
+            },
+        }
 
     def load_member_state(self, e: int, state: dict) -> None:
         self.seen[e] = state["seen"]
         if self.seen[e]:
-            self.items[e] = [tuple(state[k][j].numpy() for k in ("obs", "action", "state"))
-                             for j in range(len(state["obs"]))]
+            self.items[e] = [
+                tuple(state[k][j].numpy() for k in ("obs", "action", "state")) for j in range(len(state["obs"]))
+            ]
 
 
 class BiasMeter:
-    def __init__(self, cfg: DictConfig, seeds: list[int], make_env: Callable[[], gym.Env] | None = None,
-                 family: str | None = None) -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        seeds: list[int],
+        make_env: Callable[[], gym.Env] | None = None,
+        family: str | None = None,
+    ) -> None:
         self.cfg, self.seeds, self.E = cfg.bias, seeds, len(seeds)
         self.make_env = make_env or (lambda: envs.make(cfg.env, train=True))
         self.restorable = envs.restorable(family or cfg.env.family)
@@ -173,8 +205,8 @@ class BiasMeter:
         self.steps = [round(k * total / points) for k in range(1, points + 1)]
         replay = self.restorable and cfg.bias.source == "replay"
         self.reservoir = Reservoir(seeds, int(cfg.bias.pairs)) if replay else None
-        self.play: list[list[gym.Env]] = []   # exploration / on-trajectory envs, made on first use
-        self.pool: list[list[gym.Env]] = []   # simulators restored for the Monte-Carlo rollouts
+        self.play: list[list[gym.Env]] = []  # exploration / on-trajectory envs, made on first use
+        self.pool: list[list[gym.Env]] = []  # simulators restored for the Monte-Carlo rollouts
 
     # --- one measurement -------------------------------------------------------------------------
     @torch.no_grad()
@@ -200,13 +232,26 @@ class BiasMeter:
         scale = np.abs(q_true).mean()
         per_pair = np.maximum(np.abs(q_true), REDQ_NORMALISE_FLOOR)  # REDQ's bias_utils: |MC return|, at least 10
         method = "restore" if self.restorable else "on_trajectory"
-        row = {"pairs": q_true.size, "rollouts": rollouts, "method": method, "q_true_mean": q_true.mean(),
-               "cost_s": cost, "sim_steps": sim_steps}
+        row = {
+            "pairs": q_true.size,
+            "rollouts": rollouts,
+            "method": method,
+            "q_true_mean": q_true.mean(),
+            "cost_s": cost,
+            "sim_steps": sim_steps,
+        }
         for name, q in (("", q_pred.mean(0)), ("_min", q_pred.min(0))):
             d = q - q_true
-            row.update({f"q_pred{name}_mean": q.mean(), f"bias{name}_mean": d.mean(), f"bias{name}_std": d.std(),
-                        f"normalised_bias{name}": (d / per_pair).mean(), f"normalised_bias{name}_std": (d / per_pair).std(),
-                        f"bias_over_mean_abs{name}": d.mean() / scale if scale > 0 else math.nan})
+            row.update(
+                {
+                    f"q_pred{name}_mean": q.mean(),
+                    f"bias{name}_mean": d.mean(),
+                    f"bias{name}_std": d.std(),
+                    f"normalised_bias{name}": (d / per_pair).mean(),
+                    f"normalised_bias{name}_std": (d / per_pair).std(),
+                    f"bias_over_mean_abs{name}": d.mean() / scale if scale > 0 else math.nan,
+                }
+            )
         return {k: float(v) if isinstance(v, np.floating) else v for k, v in row.items()}
 
     def _envs(self, rows: list[list[gym.Env]], per_member: int) -> list[list[gym.Env]]:
@@ -226,7 +271,7 @@ class BiasMeter:
         if agent.discrete:
             a = epsilon_greedy(a, noise, gens, agent.n_actions)
         elif noise > 0:
-            a = (a + seeding.randn(gens, a.shape[1:], agent.device) * agent.act_scale * noise)
+            a = a + seeding.randn(gens, a.shape[1:], agent.device) * agent.act_scale * noise
             a = a.clamp(agent.act_low, agent.act_high)
         return env_actions(a, agent.discrete)
 
@@ -234,12 +279,14 @@ class BiasMeter:
         """Every critic's Q(s, a) [E, K, P], in chunks of pairs."""
         out = []
         for i in range(0, obs.shape[1], CRITIC_CHUNK):
-            o = as_input(obs[:, i:i + CRITIC_CHUNK], agent.device)
-            a = torch.as_tensor(action[:, i:i + CRITIC_CHUNK], device=agent.device)
+            o = as_input(obs[:, i : i + CRITIC_CHUNK], agent.device)
+            a = torch.as_tensor(action[:, i : i + CRITIC_CHUNK], device=agent.device)
             out.append(agent.critic_values(o, a).cpu().numpy())
         return np.concatenate(out, -1)
 
-    def _pairs(self, agent: Measured, rngs: list[np.random.Generator], gens: list[torch.Generator]) -> tuple[Pairs, int]:
+    def _pairs(
+        self, agent: Measured, rngs: list[np.random.Generator], gens: list[torch.Generator]
+    ) -> tuple[Pairs, int]:
         """``bias.pairs`` (s, a, simulator state) per member: from a fresh exploration, or the reservoir."""
         P = int(self.cfg.pairs)
         if self.reservoir is not None:
@@ -255,8 +302,9 @@ class BiasMeter:
         """The play envs (``PLAY_ENVS`` per member), reset from the measurement's seeds, and their observations."""
         n = min(PLAY_ENVS, int(self.cfg.transitions))
         play = [row[:n] for row in self._envs(self.play, n)]
-        return play, np.stack([[env.reset(seed=int(rngs[e].integers(2**32)))[0] for env in play[e]]
-                               for e in range(self.E)])
+        return play, np.stack(
+            [[env.reset(seed=int(rngs[e].integers(2**32)))[0] for env in play[e]] for e in range(self.E)]
+        )
 
     def _step(self, play: list[list[gym.Env]], obs: np.ndarray, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One step of every play env, in place on ``obs`` (an episode that ends starts anew):
@@ -316,11 +364,12 @@ class BiasMeter:
                 a, b = agent.value_policy(as_input(obs, agent.device), gens)
                 action = env_actions(a, agent.discrete)
                 bonus = None if b is None else b.double().cpu().numpy()
-            returns[:, start:start + m] = G
+            returns[:, start : start + m] = G
         return returns.reshape(E, P, R).mean(-1), R, sim_steps // E
 
-    def _on_trajectory(self, agent: Measured, rngs: list[np.random.Generator],
-                       gens: list[torch.Generator]) -> tuple[np.ndarray, np.ndarray, int]:
+    def _on_trajectory(
+        self, agent: Measured, rngs: list[np.random.Generator], gens: list[torch.Generator]
+    ) -> tuple[np.ndarray, np.ndarray, int]:
         """Q_pred [E, K, P] and Q_true [E, P] from the greedy policy's own play (no restorable state)."""
         play, obs = self._play(rngs)
         eps = float(agent.eval_epsilon)
@@ -337,8 +386,9 @@ class BiasMeter:
         for e in range(self.E):
             ok = np.flatnonzero(complete[e].reshape(-1))
             if not len(ok):
-                raise RuntimeError(f"no complete return in {G.shape[-1]} steps of play; raise bias.transitions "
-                                   f"or lower bias.horizon.")
+                raise RuntimeError(
+                    f"no complete return in {G.shape[-1]} steps of play; raise bias.transitions or lower bias.horizon."
+                )
             pick = rngs[e].choice(ok, size=min(int(self.cfg.pairs), len(ok)), replace=False)
             q_pred.append(q_all[e].reshape(q_all.shape[1], -1)[:, pick])
             q_true.append(G[e].reshape(-1)[pick])

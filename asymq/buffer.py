@@ -16,6 +16,7 @@ final observation after a truncation; an episode a resume cut short ends at the 
 or at the newest row. Bookkeeping is numpy on the CPU;
 storage lives on the training device.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -26,23 +27,33 @@ from torch import Tensor
 
 
 class Batch(NamedTuple):
-    obs: Tensor       # [E, B, *obs_shape]
-    action: Tensor    # [E, B, *act_shape]
-    reward: Tensor    # [E, B]  the n-step discounted reward sum
+    obs: Tensor  # [E, B, *obs_shape]
+    action: Tensor  # [E, B, *act_shape]
+    reward: Tensor  # [E, B]  the n-step discounted reward sum
     next_obs: Tensor  # [E, B, *obs_shape]  the observation to bootstrap from
     discount: Tensor  # [E, B]  γ^k, or 0 where the episode terminated within the n steps
 
 
 class ReplayBuffer:
-    def __init__(self, members: int, capacity: int, obs_shape: tuple[int, ...], act_shape: tuple[int, ...],
-                 device: torch.device, obs_dtype: torch.dtype = torch.float32,
-                 act_dtype: torch.dtype = torch.float32, envs_per_member: int = 1, frame_stack: int = 1) -> None:
+    def __init__(
+        self,
+        members: int,
+        capacity: int,
+        obs_shape: tuple[int, ...],
+        act_shape: tuple[int, ...],
+        device: torch.device,
+        obs_dtype: torch.dtype = torch.float32,
+        act_dtype: torch.dtype = torch.float32,
+        envs_per_member: int = 1,
+        frame_stack: int = 1,
+    ) -> None:
         """``capacity`` rows per member, shared by its ``envs_per_member`` streams."""
         self.E, self.N, self.S = members, envs_per_member, members * envs_per_member
         self.rows = capacity // envs_per_member
         if self.rows < max(3, frame_stack + 1):
-            raise ValueError(f"buffer capacity must be at least {max(3, frame_stack + 1)} rows per env "
-                             f"(got {self.rows}).")
+            raise ValueError(
+                f"buffer capacity must be at least {max(3, frame_stack + 1)} rows per env (got {self.rows})."
+            )
         self.device, self.frame_stack, self.obs_shape = device, frame_stack, tuple(obs_shape)
         frame = self.obs_shape[1:] if frame_stack > 1 else self.obs_shape
         S, R = self.S, self.rows
@@ -53,12 +64,12 @@ class ReplayBuffer:
         self.ends = torch.zeros((S, R), dtype=torch.bool, device=device)  # an episode ended at this row
         self.t_in_ep = torch.zeros((S, R), dtype=torch.int32, device=device) if frame_stack > 1 else None
         self.valid_rows = torch.zeros((S, R), dtype=torch.long, device=device)  # FIFO of transition rows
-        self.cur = np.zeros(S, np.int64)      # row holding each stream's latest observation
-        self.filled = np.zeros(S, np.int64)   # rows ever written, capped at the ring size
-        self.head = np.zeros(S, np.int64)     # FIFO front
-        self.count = np.zeros(S, np.int64)    # FIFO length = sampleable transitions
+        self.cur = np.zeros(S, np.int64)  # row holding each stream's latest observation
+        self.filled = np.zeros(S, np.int64)  # rows ever written, capped at the ring size
+        self.head = np.zeros(S, np.int64)  # FIFO front
+        self.count = np.zeros(S, np.int64)  # FIFO length = sampleable transitions
         self.is_valid = np.zeros((S, R), bool)
-        self.ep_t = np.zeros(S, np.int64)     # time in the episode of each stream's latest row
+        self.ep_t = np.zeros(S, np.int64)  # time in the episode of each stream's latest row
         self.one_step_path = envs_per_member == 1 and frame_stack == 1  # sample's lean path applies
         self._streams = np.arange(S)
         self._s = torch.arange(S, device=device)
@@ -86,8 +97,11 @@ class ReplayBuffer:
         if self.frame_stack > 1:
             obs = obs[:, -1]  # the newest frame; the rest are earlier rows
             self.t_in_ep[torch.as_tensor(streams), torch.as_tensor(rows)] = torch.as_tensor(
-                episode_t, dtype=torch.int32, device=self.device)
-        self.obs[torch.as_tensor(streams), torch.as_tensor(rows)] = torch.as_tensor(obs, device=self.device).to(self.obs.dtype)
+                episode_t, dtype=torch.int32, device=self.device
+            )
+        self.obs[torch.as_tensor(streams), torch.as_tensor(rows)] = torch.as_tensor(obs, device=self.device).to(
+            self.obs.dtype
+        )
         self.ep_t[streams] = episode_t
 
     def start(self, obs: np.ndarray, streams: np.ndarray | None = None) -> None:
@@ -101,8 +115,15 @@ class ReplayBuffer:
         self._write_obs(obs, streams, rows, np.zeros(len(streams), np.int64))
         self.cur[streams] = rows
 
-    def add(self, action: np.ndarray, reward: np.ndarray, terminated: np.ndarray, next_obs: np.ndarray,
-            done: np.ndarray, reset_obs: np.ndarray) -> None:
+    def add(
+        self,
+        action: np.ndarray,
+        reward: np.ndarray,
+        terminated: np.ndarray,
+        next_obs: np.ndarray,
+        done: np.ndarray,
+        reset_obs: np.ndarray,
+    ) -> None:
         """One env step for every stream: ``next_obs`` is the final observation where ``done``,
         ``reset_obs`` the next episode's first observation (used only where ``done``)."""
         rows = self.cur.copy()
@@ -126,16 +147,19 @@ class ReplayBuffer:
         if self.frame_stack == 1:
             return self.obs[streams, rows]
         back = self.t_in_ep[streams, rows].long()
-        frames = [self.obs[streams, (rows - torch.clamp(back, max=k)) % self.rows]
-                  for k in range(self.frame_stack - 1, -1, -1)]
+        frames = [
+            self.obs[streams, (rows - torch.clamp(back, max=k)) % self.rows]
+            for k in range(self.frame_stack - 1, -1, -1)
+        ]
         return torch.stack(frames, dim=2)
 
     def sample(self, batch_size: int, gens: list[torch.Generator], gamma: float, n_step: int = 1) -> Batch:
         """``batch_size`` transitions per member, uniform with replacement over all its envs' rows,
         member e drawing from gens[e]; n-step returns discounted by ``gamma``."""
         counts = self.count.reshape(self.E, self.N)
-        k = torch.stack([torch.randint(int(n), (batch_size,), generator=g, device=self.device)
-                         for n, g in zip(counts.sum(1), gens)])
+        k = torch.stack(
+            [torch.randint(int(n), (batch_size,), generator=g, device=self.device) for n, g in zip(counts.sum(1), gens)]
+        )
         if self.one_step_path and n_step == 1:
             return self._sample_one_step(k, gamma)
         cum = torch.as_tensor(counts.cumsum(1), device=self.device)
@@ -163,8 +187,9 @@ class ReplayBuffer:
         s = self._s[:, None]
         row = self.valid_rows[s, (k + torch.as_tensor(self.head, device=self.device)[:, None]) % self.rows]
         discount = gamma * ~self.terminated[s, row]
-        return Batch(self.obs[s, row], self.action[s, row], self.reward[s, row], self.obs[s, (row + 1) % self.rows],
-                     discount)
+        return Batch(
+            self.obs[s, row], self.action[s, row], self.reward[s, row], self.obs[s, (row + 1) % self.rows], discount
+        )
 
     # --- checkpoints: one member at a time, only the rows written so far ---------------------
     def member_state(self, e: int) -> dict:
@@ -176,8 +201,11 @@ class ReplayBuffer:
             state = {name: rows(getattr(self, name)) for name in ("obs", "action", "reward", "terminated", "ends")}
             if self.t_in_ep is not None:
                 state["t_in_ep"] = rows(self.t_in_ep)
-            state.update(valid_rows=self.valid_rows[s].cpu()[fifo], is_valid=torch.from_numpy(self.is_valid[s, :n].copy()),
-                         counters=torch.tensor([self.cur[s], n, self.ep_t[s]]))
+            state.update(
+                valid_rows=self.valid_rows[s].cpu()[fifo],
+                is_valid=torch.from_numpy(self.is_valid[s, :n].copy()),
+                counters=torch.tensor([self.cur[s], n, self.ep_t[s]]),
+            )
             streams.append(state)
         return {"streams": streams}
 

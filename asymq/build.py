@@ -1,6 +1,7 @@
 """Config → the parts of a run: the device, the process-wide numerics, the loss (one object for a
 whole population), the agent, the replay buffer and each member's recorder. Nothing here checks
 a value: asymq/checks.py has done that before anything is built."""
+
 from __future__ import annotations
 
 import hashlib
@@ -56,12 +57,21 @@ def make_buffer(cfg: DictConfig, spec: envs.EnvSpec, members: int, device: torch
     capacity = min(int(cfg.algo.buffer_size), 2 * int(cfg.total_steps) + 16 * N)
     obs_dtype = torch.float32 if np.issubdtype(spec.obs_dtype, np.floating) else getattr(torch, str(spec.obs_dtype))
     try:
-        return ReplayBuffer(members, capacity, spec.obs_shape, spec.act_shape, device, obs_dtype=obs_dtype,
-                            act_dtype=torch.long if spec.n_actions else torch.float32, envs_per_member=N,
-                            frame_stack=spec.obs_shape[0] if cfg.env.family == "atari" else 1)
+        return ReplayBuffer(
+            members,
+            capacity,
+            spec.obs_shape,
+            spec.act_shape,
+            device,
+            obs_dtype=obs_dtype,
+            act_dtype=torch.long if spec.n_actions else torch.float32,
+            envs_per_member=N,
+            frame_stack=spec.obs_shape[0] if cfg.env.family == "atari" else 1,
+        )
     except ValueError as err:  # a capacity too small for one transition (algo.buffer_size)
-        raise ConfigError(f"algo.buffer_size={cfg.algo.buffer_size} holds too few transitions ({err}); "
-                          "raise algo.buffer_size.") from None
+        raise ConfigError(
+            f"algo.buffer_size={cfg.algo.buffer_size} holds too few transitions ({err}); raise algo.buffer_size."
+        ) from None
 
 
 def make_agent(cfg: DictConfig, spec: envs.EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device):
@@ -79,16 +89,27 @@ def set_numerics(cfg: DictConfig, device: torch.device) -> None:
     if device.type == "cpu":
         torch.set_flush_denormal(True)
         if cfg.precision == "bf16" and native_bf16() is False:
-            log.warning("precision=bf16 gains no speed here: %s. precision=fp32 trains faster on this machine.",
-                        EMULATED_BF16.format(cpu=cpu_name()))
+            log.warning(
+                "precision=bf16 gains no speed here: %s. precision=fp32 trains faster on this machine.",
+                EMULATED_BF16.format(cpu=cpu_name()),
+            )
     else:
         torch.set_float32_matmul_precision("high")
 
 
 def member_info(cfg: DictConfig, device: torch.device, members: int) -> dict:
-    return {"algo": cfg.algo.name, "loss": cfg.loss.name, "env": cfg.env.name, "env_id": cfg.env.id,
-            "seed": int(cfg.seed), "precision": cfg.precision, "total_steps": int(cfg.total_steps),
-            "device": str(device), "members": members, "slurm_job_id": slurm_job_id()}
+    return {
+        "algo": cfg.algo.name,
+        "loss": cfg.loss.name,
+        "env": cfg.env.name,
+        "env_id": cfg.env.id,
+        "seed": int(cfg.seed),
+        "precision": cfg.precision,
+        "total_steps": int(cfg.total_steps),
+        "device": str(device),
+        "members": members,
+        "slurm_job_id": slurm_job_id(),
+    }
 
 
 def slurm_job_id() -> str | None:
@@ -109,16 +130,26 @@ def wandb_group(cfg: DictConfig, overrides: list[str] | None = None) -> str:
     return name if len(name) <= 128 else name[:111] + "~" + hashlib.sha1(name.encode()).hexdigest()[:16]
 
 
-def make_recorders(members: list[Member], agent, device: torch.device, step: int,
-                   saved_files: list[dict] | None) -> list[Recorder]:
+def make_recorders(
+    members: list[Member], agent, device: torch.device, step: int, saved_files: list[dict] | None
+) -> list[Recorder]:
     """Each member's Recorder, resuming at ``step`` (``saved_files``: the CSV copies its checkpoint
     holds); a damaged summary.json or an unreachable W&B server is one ConfigError."""
     more_logs = {"bias": bias.COLUMNS} if int(members[0].cfg.bias.points) else {}
     try:
-        return [Recorder(m.run_dir, member_info(m.cfg, device, len(members)), agent.extra_metrics, step,
-                         OmegaConf.to_container(m.cfg.wandb), wandb_group(m.cfg, m.overrides),
-                         OmegaConf.to_container(m.cfg, resolve=True), more_logs,
-                         saved_files=saved_files[i] if saved_files else None)
-                for i, m in enumerate(members)]
+        return [
+            Recorder(
+                m.run_dir,
+                member_info(m.cfg, device, len(members)),
+                agent.extra_metrics,
+                step,
+                OmegaConf.to_container(m.cfg.wandb),
+                wandb_group(m.cfg, m.overrides),
+                OmegaConf.to_container(m.cfg, resolve=True),
+                more_logs,
+                saved_files=saved_files[i] if saved_files else None,
+            )
+            for i, m in enumerate(members)
+        ]
     except (DamagedFile, WandbUnreachable) as err:
         raise ConfigError(str(err)) from None

@@ -19,6 +19,7 @@ the runner stops (or after ``--collect-only``) goes to ``results/<stage>/standin
 Overrides of the stage's own keys select runs from its plan (``seed=4,5``, ``algo=td3``) and never
 change one; a value no planned run has is refused (docs/campaign.md#pieces-that-fit-the-machine).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -95,25 +96,30 @@ def select(stage: str, overrides: list[str]) -> tuple[list[list[str]], list[str]
     wanted, rest = {}, []
     for text, o in zip(overrides, OverridesParser.create().parse_overrides(list(overrides))):
         if o.key_or_group in keys and o.type is OverrideType.CHANGE:
-            wanted[o.key_or_group] = (set(o.sweep_string_iterator()) if o.is_sweep_override()
-                                      else {o.get_value_element_as_str()})
+            wanted[o.key_or_group] = (
+                set(o.sweep_string_iterator()) if o.is_sweep_override() else {o.get_value_element_as_str()}
+            )
         else:
             rest.append(text)
     chosen = [r for r, job in zip(raw, jobs) if all(job.get(k) in values for k, values in wanted.items())]
     if not chosen:
         has = "; ".join(f"{k} in {{{', '.join(sorted({job[k] for job in jobs if k in job}))}}}" for k in wanted)
         given_ = " ".join(f"{k}={','.join(sorted(v))}" for k, v in wanted.items())
-        raise ValueError(f"campaign {stage} has no run with {given_} (its runs have {has}); give values "
-                         f"from its plan to select runs, or write a new preset in conf/campaign/ for "
-                         "another experiment.")
+        raise ValueError(
+            f"campaign {stage} has no run with {given_} (its runs have {has}); give values "
+            f"from its plan to select runs, or write a new preset in conf/campaign/ for "
+            "another experiment."
+        )
     return chosen, rest
 
 
 def as_grids(jobs: list[list[str]]) -> str:
     """A ``hydra.sweeper.grids`` override that makes the union sweep run exactly ``jobs`` (values
     quoted, so each comes back as written)."""
+
     def quote(value: str) -> str:
         return "'" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+
     grids = ("{" + ",".join(f"{k}:{quote(v)}" for k, v in (o.split("=", 1) for o in job)) + "}" for job in jobs)
     return "hydra.sweeper.grids=[" + ",".join(grids) + "]"
 
@@ -171,16 +177,19 @@ def describe(stage: str, stage_dir: Path) -> str:
     """Where a stage stands before its launch: done, resuming (from which steps), starting over."""
     dirs = run_dirs(stage_dir)
     if not dirs:
-        return (f"campaign {stage}: no run dirs at {stage_dir} (a fresh machine or a first launch): "
-                "every run starts at step 0")
+        return (
+            f"campaign {stage}: no run dirs at {stage_dir} (a fresh machine or a first launch): "
+            "every run starts at step 0"
+        )
     done = [d for d in dirs if finished(d)]
-    resume = {d: summary_of(d).get("checkpoint_step") for d in dirs
-              if d not in done and checkpoint.exists(d)}
+    resume = {d: summary_of(d).get("checkpoint_step") for d in dirs if d not in done and checkpoint.exists(d)}
     over = [d for d in dirs if d not in done and d not in resume]
     parts = [f"{len(done)} finished (skipped)"]
     if resume:
-        parts.append(f"{len(resume)} resume from their checkpoints (steps "
-                     f"{', '.join(str(s) for s in sorted(set(resume.values()), key=str))})")
+        parts.append(
+            f"{len(resume)} resume from their checkpoints (steps "
+            f"{', '.join(str(s) for s in sorted(set(resume.values()), key=str))})"
+        )
     if over:
         parts.append(f"{len(over)} start over at step 0 (no checkpoint)")
     return f"campaign {stage} at {stage_dir}: " + "; ".join(parts) + "; runs without a dir start at step 0"
@@ -189,8 +198,13 @@ def describe(stage: str, stage_dir: Path) -> str:
 def _where(run_dir: Path) -> tuple[str, int, int, int | None, float | None]:
     """A run's status, steps done, total steps, the checkpoint a relaunch resumes from, last evaluation."""
     s = summary_of(run_dir)
-    return (s.get("status", "no summary"), s.get("step") or 0, s.get("total_steps") or 0,
-            s.get("checkpoint_step") if checkpoint.exists(run_dir) else None, s.get("final_eval_return"))
+    return (
+        s.get("status", "no summary"),
+        s.get("step") or 0,
+        s.get("total_steps") or 0,
+        s.get("checkpoint_step") if checkpoint.exists(run_dir) else None,
+        s.get("final_eval_return"),
+    )
 
 
 PACE_ROWS = 20  # train.csv rows (1,000 steps each by default) that --status's recent speed is read from
@@ -225,18 +239,26 @@ def standing(stage: str, stage_dir: Path) -> str:
     an unfinished run, its recent speed and the hours left at that speed (a pack's speed changes
     when the launcher re-splits it, so this is a guide, not a promise)."""
     dirs = run_dirs(stage_dir)
-    lines = [f"campaign {stage} at {stage_dir}: " + (f"{sum(finished(d) for d in dirs)}/{len(dirs)} runs finished"
-                                                     if dirs else "no run dirs (not started here)")
-             + (f"; the stage plans {len(planned(stage))} runs" if (CONF / f"{stage}.yaml").exists() else "")]
+    lines = [
+        f"campaign {stage} at {stage_dir}: "
+        + (f"{sum(finished(d) for d in dirs)}/{len(dirs)} runs finished" if dirs else "no run dirs (not started here)")
+        + (f"; the stage plans {len(planned(stage))} runs" if (CONF / f"{stage}.yaml").exists() else "")
+    ]
     for d in dirs:
         status, step, total, ckpt, last = _where(d)
         if status == "running":
             status = f"running (summary written {_age(d)} ago)"
-        lines.append(f"  {d.name}: {status}, {step:,}/{total:,} steps" + (f", checkpoint {ckpt:,}" if ckpt else "")
-                     + ("" if last is None else f", last evaluation {last:.1f}")
-                     + ("" if status == "finished" or not (p := pace(d, total - step)) else
-                        f"; {p[0]:.0f} steps/s over its last {PACE_ROWS} trained rows, about "
-                        f"{p[1]:.1f} h left at that speed"))
+        lines.append(
+            f"  {d.name}: {status}, {step:,}/{total:,} steps"
+            + (f", checkpoint {ckpt:,}" if ckpt else "")
+            + ("" if last is None else f", last evaluation {last:.1f}")
+            + (
+                ""
+                if status == "finished" or not (p := pace(d, total - step))
+                else f"; {p[0]:.0f} steps/s over its last {PACE_ROWS} trained rows, about "
+                f"{p[1]:.1f} h left at that speed"
+            )
+        )
     return "\n".join(lines)
 
 
@@ -255,10 +277,15 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
     for d in open_:
         status, step, total, ckpt, last = _where(d)
         p = pace(d, total - step)
-        rows.append(f"| {d.name} | {status} | {step:,} / {total:,} | "
-                    + (f"{ckpt:,}" if ckpt else "none: starts over") + " | "
-                    + ("–" if last is None else f"{last:.1f}") + " | "
-                    + ("–" if not p else f"{p[0]:.0f} ({p[1]:.1f} h left)") + " |")
+        rows.append(
+            f"| {d.name} | {status} | {step:,} / {total:,} | "
+            + (f"{ckpt:,}" if ckpt else "none: starts over")
+            + " | "
+            + ("–" if last is None else f"{last:.1f}")
+            + " | "
+            + ("–" if not p else f"{p[0]:.0f} ({p[1]:.1f} h left)")
+            + " |"
+        )
     when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     results.mkdir(parents=True, exist_ok=True)
     path.write_text(
@@ -266,7 +293,8 @@ def write_standing(stage_dir: Path, results: Path) -> Path | None:
         f"({len(dirs) - len(open_)} of the {len(dirs)} runs started so far finished). A relaunch on the same machine "
         "resumes each from its checkpoint; on a fresh one they start over.\n\n"
         f"| run | status | steps | checkpoint | last evaluation | steps/s, last {PACE_ROWS} trained rows |\n"
-        "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+        "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n"
+    )
     return path
 
 
@@ -284,8 +312,11 @@ def resume_line(args: list[str], results: Path) -> str:
     sweep's own resume command would train without copying finished runs into results/), from the
     directory it ran in and with its PYTHONPATH, so that it trains the same checkout."""
     path = os.environ.get("PYTHONPATH")
-    return (f"cd {shlex.quote(os.getcwd())} && " + (f"PYTHONPATH={shlex.quote(path)} " if path else "")
-            + shlex.join(["python", "-m", "asymq.campaign", *args, "--results", str(results.resolve())]))
+    return (
+        f"cd {shlex.quote(os.getcwd())} && "
+        + (f"PYTHONPATH={shlex.quote(path)} " if path else "")
+        + shlex.join(["python", "-m", "asymq.campaign", *args, "--results", str(results.resolve())])
+    )
 
 
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGUSR2)  # trainer.StopSignals' (not imported: it loads the envs)
@@ -313,8 +344,9 @@ def sweep(stage: str, overrides: list[str], env: dict) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m asymq.campaign", description=__doc__.split("\n\n")[0])
     parser.add_argument("args", nargs="+", help="stages (" + ", ".join(stages()) + "), then Hydra overrides (k=v)")
-    parser.add_argument("--results", type=Path, default=Path("results"),
-                        help="where finished runs' small files go (default: ./results)")
+    parser.add_argument(
+        "--results", type=Path, default=Path("results"), help="where finished runs' small files go (default: ./results)"
+    )
     parser.add_argument("--collect-only", action="store_true", help="copy finished runs into --results, train nothing")
     parser.add_argument("--status", action="store_true", help="say where each run stands, train nothing")
     ns = parser.parse_args(argv)
@@ -322,8 +354,11 @@ def main(argv: list[str] | None = None) -> int:
     overrides = [a for a in ns.args if "=" in a]
     unknown = [s for s in names if s not in stages()]
     if unknown or not names:
-        print(f"error: unknown campaign stage {', '.join(unknown) or '(none given)'}; choose from "
-              f"{', '.join(stages())} (conf/campaign/<stage>.yaml).", file=sys.stderr)
+        print(
+            f"error: unknown campaign stage {', '.join(unknown) or '(none given)'}; choose from "
+            f"{', '.join(stages())} (conf/campaign/<stage>.yaml).",
+            file=sys.stderr,
+        )
         return 2
     if ns.status:
         print("\n".join(standing(stage, campaign_dir() / stage) for stage in names))
@@ -349,8 +384,11 @@ def main(argv: list[str] | None = None) -> int:
         copied = collect(stage_dir, results)
         write_standing(stage_dir, results)
         done = sum(finished(d) for d in run_dirs(stage_dir))
-        print(f"campaign {stage}: {done}/{len(run_dirs(stage_dir))} run dirs finished; copied {len(copied)} "
-              f"into {results}" + (f" (sweep exit status {status})" if status else ""), flush=True)
+        print(
+            f"campaign {stage}: {done}/{len(run_dirs(stage_dir))} run dirs finished; copied {len(copied)} "
+            f"into {results}" + (f" (sweep exit status {status})" if status else ""),
+            flush=True,
+        )
         if status:
             break
     return status

@@ -6,6 +6,7 @@ T, generator states) has the member axis first, so a member's share is ``t[e:e+1
 run directory gets its own ``checkpoint.pt``; a population is resumed by stacking its members'
 files again. torch is imported only to read or write a file.
 """
+
 from __future__ import annotations
 
 import errno
@@ -18,8 +19,8 @@ from typing import Any
 
 FILE = "checkpoint.pt"
 PREVIOUS = "checkpoint.prev.pt"  # the one before, kept until the next save: the fallback if FILE is damaged
-VERSION = 2                      # the layout written (2: the loss state per member, apart from the networks)
-VERSIONS = (1, VERSION)          # the layouts read
+VERSION = 2  # the layout written (2: the loss state per member, apart from the networks)
+VERSIONS = (1, VERSION)  # the layouts read
 
 
 class NoSpace(OSError):
@@ -38,12 +39,14 @@ def _write(path: Path, obj: Any) -> Path:
     try:
         with open(tmp, "wb") as f:
             import torch  # on use: the run-dir code (asymq/rundir.py) reads paths here without torch
+
             torch.save(obj, f)
             f.flush()
             os.fsync(f.fileno())
     except (OSError, RuntimeError) as err:
-        full = (isinstance(err, OSError) and err.errno == errno.ENOSPC) or \
-            shutil.disk_usage(tmp.parent).free < FULL_BELOW_BYTES
+        full = (isinstance(err, OSError) and err.errno == errno.ENOSPC) or shutil.disk_usage(
+            tmp.parent
+        ).free < FULL_BELOW_BYTES
         tmp.unlink(missing_ok=True)
         if full:
             raise NoSpace(path) from None
@@ -70,6 +73,7 @@ def save_model(path: Path, state: dict) -> None:
 
 def load(path: Path) -> dict:
     import torch
+
     return torch.load(path, map_location="cpu", weights_only=True)
 
 
@@ -109,8 +113,10 @@ def _read(path: Path) -> tuple[dict | None, str]:
     if not isinstance(state, dict) or "step" not in state:
         return None, "not an asymq checkpoint"
     if state.get("version", 1) not in VERSIONS:
-        return None, (f"written by another asymq version (layout {state.get('version')}; this one reads "
-                      f"{', '.join(map(str, VERSIONS))})")
+        return None, (
+            f"written by another asymq version (layout {state.get('version')}; this one reads "
+            f"{', '.join(map(str, VERSIONS))})"
+        )
     return state, ""
 
 
@@ -126,8 +132,10 @@ def load_population(run_dirs: list[Path]) -> tuple[list[dict], list[str]]:
         if state is None:
             state, why_prev = _read(d / PREVIOUS)
             if state is None:
-                raise Unreadable(f"{d / FILE} cannot be read ({why}) and {PREVIOUS} beside it neither ({why_prev}); "
-                                 f"delete {d} to start that run over, or put back a copy of the file.")
+                raise Unreadable(
+                    f"{d / FILE} cannot be read ({why}) and {PREVIOUS} beside it neither ({why_prev}); "
+                    f"delete {d} to start that run over, or put back a copy of the file."
+                )
             warnings.append(f"{d / FILE} cannot be read ({why}); resuming from {PREVIOUS} (step {state['step']})")
         states.append(state)
     oldest = min(int(s["step"]) for s in states)

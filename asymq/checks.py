@@ -3,6 +3,7 @@ the annotations of the agent's and the loss's constructors), the action space, t
 keys, W&B, the device, and that the members of a population may train together. Each failure is
 one ConfigError sentence naming the fix, before any environment or network exists
 (docs/design.md#data-path)."""
+
 from __future__ import annotations
 
 import inspect
@@ -48,6 +49,7 @@ def check_action_space(cfg: DictConfig, algo_cls: type) -> None:
     envs_of = {"discrete": [], "continuous": []}
     for name in options("env"):
         envs_of[option_value("env", name, "actions")].append(name)
+
     def short(names: list[str]) -> str:  # minatar_asterix, minatar_breakout, ... → minatar_*
         families = {n.split("_")[0] for n in names if sum(m.startswith(n.split("_")[0] + "_") for m in names) > 1}
         return ", ".join(sorted({f"{n.split('_')[0]}_*" if n.split("_")[0] in families else n for n in names}))
@@ -55,7 +57,8 @@ def check_action_space(cfg: DictConfig, algo_cls: type) -> None:
     raise ConfigError(
         f"algo={cfg.algo.name} needs {wanted} actions but env={cfg.env.name} has {cfg.env.actions} ones: "
         f"the discrete algos ({', '.join(algos['discrete'])}) fit {short(envs_of['discrete'])}; "
-        f"the continuous ones ({', '.join(algos['continuous'])}) fit {short(envs_of['continuous'])}.")
+        f"the continuous ones ({', '.join(algos['continuous'])}) fit {short(envs_of['continuous'])}."
+    )
 
 
 def whole(cfg: DictConfig, key: str, low: int) -> int:
@@ -74,8 +77,10 @@ def component_class(cfg: DictConfig, group: str, base: type) -> type:
     except Exception:  # noqa: BLE001 - Hydra wraps import errors in several types
         cls = None
     if not (isinstance(cls, type) and issubclass(cls, base)):
-        raise ConfigError(f"{group}._target_={target} is not an asymq {base.__name__} class; pick a file of "
-                          f"conf/{group}/ with {group}=NAME instead of setting {group}._target_.")
+        raise ConfigError(
+            f"{group}._target_={target} is not an asymq {base.__name__} class; pick a file of "
+            f"conf/{group}/ with {group}=NAME instead of setting {group}._target_."
+        )
     return cls
 
 
@@ -134,8 +139,9 @@ def described(hint: object) -> str:
         return " or ".join(described(h) for h in typing.get_args(hint))
     if typing.get_origin(hint) is list:
         return f"a list of {described(typing.get_args(hint)[0]).removeprefix('a ')}s"
-    return {float: "a number", int: "a whole number", bool: "true or false", str: "a string",
-            type(None): "null"}.get(hint, str(hint))
+    return {float: "a number", int: "a whole number", bool: "true or false", str: "a string", type(None): "null"}.get(
+        hint, str(hint)
+    )
 
 
 def shown(value: object) -> str:
@@ -152,8 +158,9 @@ def check_params(group: str, name: str, params: dict, cls: type, also: tuple[str
     for key, value in params.items():
         if key not in accepted and key != "name":
             have = f"its settings: {', '.join(accepted)}" if accepted else "it has no settings"
-            raise ConfigError(f"{group}.{key} is not a setting of {group}={name} ({have}); "
-                              f"remove it or correct its name.")
+            raise ConfigError(
+                f"{group}.{key} is not a setting of {group}={name} ({have}); remove it or correct its name."
+            )
         if key in types_of and not fits(value, types_of[key]):
             raise ConfigError(f"{group}.{key} must be {described(types_of[key])} (got {shown(value)}).")
 
@@ -176,11 +183,15 @@ def validate(cfg: DictConfig) -> None:
     if not (isinstance(cfg.env.num_envs, int) and cfg.env.num_envs >= 1):
         raise ConfigError(f"env.num_envs must be a whole number >= 1 (got {cfg.env.num_envs}).")
     if int(cfg.total_steps) % int(cfg.env.num_envs):
-        raise ConfigError(f"total_steps ({cfg.total_steps}) must be a multiple of env.num_envs "
-                          f"({cfg.env.num_envs}): every step moves all of a run's envs.")
+        raise ConfigError(
+            f"total_steps ({cfg.total_steps}) must be a multiple of env.num_envs "
+            f"({cfg.env.num_envs}): every step moves all of a run's envs."
+        )
     if not int(cfg.total_steps) > int(cfg.algo.learning_starts):
-        raise ConfigError(f"total_steps ({cfg.total_steps}) must exceed algo.learning_starts "
-                          f"({cfg.algo.learning_starts}): raise total_steps or lower algo.learning_starts.")
+        raise ConfigError(
+            f"total_steps ({cfg.total_steps}) must exceed algo.learning_starts "
+            f"({cfg.algo.learning_starts}): raise total_steps or lower algo.learning_starts."
+        )
     for key in ("eval_every", "eval_episodes", "checkpoint_every", "log_every", "threads"):
         whole(cfg, key, 1)
     whole(cfg, "eval_video_every", 0)
@@ -201,8 +212,10 @@ def check_population(cfgs: list[DictConfig]) -> None:
         other = shape_key(cfg)
         if other != first:
             keys = sorted(k for k in set(first) | set(other) if first.get(k) != other.get(k))
-            raise ConfigError(f"runs in one population may differ only in seed and loss, "
-                              f"not in {', '.join(keys)}; train them separately.")
+            raise ConfigError(
+                f"runs in one population may differ only in seed and loss, "
+                f"not in {', '.join(keys)}; train them separately."
+            )
 
 
 def check_spec(cfg: DictConfig, spec: envs.EnvSpec) -> None:
@@ -210,5 +223,7 @@ def check_spec(cfg: DictConfig, spec: envs.EnvSpec) -> None:
     needs the env's spaces: env.id may be set by hand)."""
     if (spec.n_actions is not None) != (cfg.env.actions == "discrete"):
         kind = "discrete" if spec.n_actions is not None else "continuous"
-        raise ConfigError(f"env.id={cfg.env.id} has {kind} actions, but env={cfg.env.name} is configured for "
-                          f"{cfg.env.actions} ones; choose that env's own config (env=NAME) instead of setting env.id.")
+        raise ConfigError(
+            f"env.id={cfg.env.id} has {kind} actions, but env={cfg.env.name} is configured for "
+            f"{cfg.env.actions} ones; choose that env's own config (env=NAME) instead of setting env.id."
+        )

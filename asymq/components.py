@@ -6,6 +6,7 @@ when due, does its job in ``__call__(step)``. One with state to carry over a res
 member (``state_dict(e)`` / ``load_state_dict(e, state)``), saved in the member's checkpoint
 under the component's ``name``.
 """
+
 from __future__ import annotations
 
 import logging
@@ -41,6 +42,7 @@ WARM_UP_BAR = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}, {rate_fmt}, ETA aft
 class Population:
     """The members being trained, as the components see them: one agent over E members, and
     each member's recorder, run dir and seed, and whether it is still training."""
+
     agent: Agent
     recorders: list[Recorder]
     run_dirs: list[Path]
@@ -55,8 +57,11 @@ class Population:
         bad = self.agent.first_bad_step.cpu().numpy()
         for e in np.flatnonzero(self.alive & (bad >= 0)):
             self.alive[e] = False
-            self.recorders[e].finish("failed", f"critic loss became NaN or infinite at step {bad[e] + 1}; "
-                                               f"lower loss.T's magnitude, tighten loss.clip or lower algo.lr")
+            self.recorders[e].finish(
+                "failed",
+                f"critic loss became NaN or infinite at step {bad[e] + 1}; "
+                f"lower loss.T's magnitude, tighten loss.clip or lower algo.lr",
+            )
 
 
 class Clock:
@@ -129,8 +134,13 @@ class Interval:
     def member_state(self, e: int, now: float) -> dict:
         """Member e's share, for its checkpoint: the start, the training seconds so far, its
         episodes, its metric sums and the counts."""
-        return {"step": self.step, "seconds": now - self.started, "episodes": [list(x) for x in self.episodes[e]],
-                "sums": {k: v[e].to("cpu", copy=True) for k, v in self.sums.items()}, "counts": dict(self.counts)}
+        return {
+            "step": self.step,
+            "seconds": now - self.started,
+            "episodes": [list(x) for x in self.episodes[e]],
+            "sums": {k: v[e].to("cpu", copy=True) for k, v in self.sums.items()},
+            "counts": dict(self.counts),
+        }
 
     @classmethod
     def resumed(cls, states: list[dict], now: float, device: torch.device) -> Interval:
@@ -186,10 +196,14 @@ class TrainLog(Component):
         for e in self.pop.living():
             recorder = self.pop.recorders[e]
             eps = np.array(interval.episodes[e], dtype=float).reshape(-1, 2)
-            row = {"step": step, "episodes": len(eps),
-                   "episode_return": float(eps[:, 0].mean()) if len(eps) else math.nan,
-                   "episode_length": float(eps[:, 1].mean()) if len(eps) else math.nan,
-                   "sps": float(sps), "time": recorder.elapsed()}
+            row = {
+                "step": step,
+                "episodes": len(eps),
+                "episode_return": float(eps[:, 0].mean()) if len(eps) else math.nan,
+                "episode_length": float(eps[:, 1].mean()) if len(eps) else math.nan,
+                "sps": float(sps),
+                "time": recorder.elapsed(),
+            }
             for col in recorder.train.columns:
                 if col not in row:
                     row[col] = float(means[col][e]) if col in means else math.nan
@@ -216,12 +230,20 @@ class Evaluation(Component):
         returns, lengths = self.evaluator(self.pop.agent, members)
         for e in members:
             r, recorder = returns[e], self.pop.recorders[e]
-            recorder.log_eval({
-                "step": step, "return_mean": float(r.mean()), "return_std": float(r.std()),
-                "return_min": float(r.min()), "return_max": float(r.max()),
-                "length_mean": float(lengths[e].mean()), "time": recorder.elapsed()})
+            recorder.log_eval(
+                {
+                    "step": step,
+                    "return_mean": float(r.mean()),
+                    "return_std": float(r.std()),
+                    "return_min": float(r.min()),
+                    "return_max": float(r.max()),
+                    "length_mean": float(lengths[e].mean()),
+                    "time": recorder.elapsed(),
+                }
+            )
         if self.video_every and (step // self.schedule.every) % self.video_every == 0:
             from asymq.video import record_episode  # imports the video writers only when asked for
+
             for e in members:
                 path = self.pop.run_dirs[e] / "videos" / f"eval_{step}.mp4"
                 record_episode(self.pop.agent, self.env_cfg, path, self.pop.seeds[e], member=e)
@@ -242,16 +264,26 @@ class Progress(Component):
         self.shown, self.warming = step, step < learning_starts
         self.bar: tqdm | None = None  # shown from the first step on
         dirs = evaluation.pop.run_dirs  # which job a line belongs to, where packs and sweeps log side by side
-        self.name_of_job = "" if len(dirs) == 1 and not os.environ.get(IN_SWEEP) else \
-            f"[{dirs[0].name}{f' +{len(dirs) - 1}' if len(dirs) > 1 else ''}] "
+        self.name_of_job = (
+            ""
+            if len(dirs) == 1 and not os.environ.get(IN_SWEEP)
+            else f"[{dirs[0].name}{f' +{len(dirs) - 1}' if len(dirs) > 1 else ''}] "
+        )
 
     def __call__(self, step: int) -> None:
         if self.bar is None:
             self.since = self.learning_since = (time.time(), self.shown)  # the steps/s and the ETA count from here
             # smoothing=0: tqdm's rate is (n − initial) / elapsed, so that restarting it when warm-up ends
             # times the learning steps only (an average with warm-up in it promises hours too few)
-            self.bar = tqdm(total=self.total, initial=self.shown, unit="step", disable=not sys.stderr.isatty(),
-                            mininterval=1.0, smoothing=0, bar_format=WARM_UP_BAR if self.warming else None)
+            self.bar = tqdm(
+                total=self.total,
+                initial=self.shown,
+                unit="step",
+                disable=not sys.stderr.isatty(),
+                mininterval=1.0,
+                smoothing=0,
+                bar_format=WARM_UP_BAR if self.warming else None,
+            )
         self.bar.update(step - self.shown)
         self.shown = step
         if self.warming and step >= self.learning_starts:
@@ -264,9 +296,14 @@ class Progress(Component):
         if self.bar.disable:
             rate = (step - self.since[1]) / max(time.time() - self.since[0], 1e-9)
             learned = (step - self.learning_since[1]) / max(time.time() - self.learning_since[0], 1e-9)
-            eta = ("ETA after warm-up" if self.warming or self.learning_since[1] == step
-                   else f"ETA {(self.total - step) / max(learned, 1e-9) / 60:.0f} min")
-            log.info("%sstep %d/%d  %.0f steps/s  %s  eval return %.1f", self.name_of_job, step, self.total, rate, eta, ret)
+            eta = (
+                "ETA after warm-up"
+                if self.warming or self.learning_since[1] == step
+                else f"ETA {(self.total - step) / max(learned, 1e-9) / 60:.0f} min"
+            )
+            log.info(
+                "%sstep %d/%d  %.0f steps/s  %s  eval return %.1f", self.name_of_job, step, self.total, rate, eta, ret
+            )
             self.since = (time.time(), step)
 
     def close(self) -> None:
@@ -345,9 +382,17 @@ class FlopCount:
         G, M, N = float(self.utd), agent.target_critics(), agent.num_critics
         critic = critic_total / E / n_updates * G
         policy = policy_total / E / agent.policy_frequency
-        info = {"counted_critic": critic, "counted_policy": policy, "counted_total": critic + policy,
-                "counted_by": "torch.utils.flop_counter (matmuls), averaged per env step",
-                "paper_estimate": G * (2 * fwd * M + N * (fwd + 2 * 3 * fwd)), "fwd": fwd, "G": G, "M": M, "N": N}
+        info = {
+            "counted_critic": critic,
+            "counted_policy": policy,
+            "counted_total": critic + policy,
+            "counted_by": "torch.utils.flop_counter (matmuls), averaged per env step",
+            "paper_estimate": G * (2 * fwd * M + N * (fwd + 2 * 3 * fwd)),
+            "fwd": fwd,
+            "G": G,
+            "M": M,
+            "N": N,
+        }
         for recorder in self.pop.recorders:
             recorder.summary["flops_per_env_step"] = info
         self.recorded = True

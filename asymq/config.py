@@ -1,5 +1,6 @@
 """The conf/ tree: composing run configs outside the CLI (tests, benchmarks, populations), the keys
 that do not define an experiment, the groups' choices, and reading a run config's groups."""
+
 from __future__ import annotations
 
 import hashlib
@@ -14,6 +15,7 @@ CONF_DIR = Path(__file__).parent / "conf"
 
 class ConfigError(ValueError):
     """Bad input, reported as one sentence that names the fix."""
+
 
 # The keys (top-level; a group such as ``wandb`` covers its sub-keys) that do not define an
 # experiment, and where each may differ — the one table the rest derives from:
@@ -30,10 +32,10 @@ NOT_EXPERIMENT = {
     "eval_video_every": {"resume", "report", "dirname", "wandb_group"},
     "checkpoint_every": {"resume", "report"},
     "log_every": {"resume", "report"},
-    "families": {"resume", "report"},       # a lookup table: the keys it fills (eval_every, ...) are compared
-    "bias": {"report", "wandb_group"},      # how estimation bias is measured, not how the agent trains
+    "families": {"resume", "report"},  # a lookup table: the keys it fills (eval_every, ...) are compared
+    "bias": {"report", "wandb_group"},  # how estimation bias is measured, not how the agent trains
     "hydra": {"report", "wandb_group"},
-    "sweep": {"dirname", "wandb_group"},    # config groups that only select presets
+    "sweep": {"dirname", "wandb_group"},  # config groups that only select presets
     "campaign": {"dirname", "wandb_group"},
     "debug": {"dirname", "wandb_group"},
     "launcher": {"dirname", "wandb_group"},
@@ -52,7 +54,7 @@ def short_dirname(name: str) -> str:
     if len(raw) <= NAME_BYTES:
         return name
     digest = hashlib.sha1(raw).hexdigest()[:16]
-    head = raw[:NAME_BYTES - len(digest) - 1].decode(errors="ignore")
+    head = raw[: NAME_BYTES - len(digest) - 1].decode(errors="ignore")
     return f"{head}~{digest}"
 
 

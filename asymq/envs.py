@@ -12,6 +12,7 @@ Training envs use gymnasium's same-step autoreset: a step that ends an episode r
 episode's first observation, with the final one in ``info["final_obs"]``, so every step is one
 real transition.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -31,22 +32,25 @@ MJ_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 @dataclass(frozen=True)
 class EnvSpec:
     """What agents and the buffer need to know about an environment."""
+
     obs_shape: tuple[int, ...]
     obs_dtype: np.dtype
     act_shape: tuple[int, ...]
-    act_low: np.ndarray | None   # continuous actions only
+    act_low: np.ndarray | None  # continuous actions only
     act_high: np.ndarray | None
-    n_actions: int | None        # discrete actions only
+    n_actions: int | None  # discrete actions only
     max_episode_steps: int | None
 
 
 def _register(family: str) -> None:
     if family == "minatar":
         import minatar.gym
+
         if "MinAtar/Breakout-v0" not in gym.registry:
             minatar.gym.register_envs()
     elif family == "atari":
         import ale_py
+
         gym.register_envs(ale_py)
 
 
@@ -64,8 +68,10 @@ def check(env_cfg: DictConfig) -> None:
     try:
         gym.spec(env_cfg.id)
     except gym.error.Error as err:
-        raise ValueError(f"env.id={env_cfg.id} is not a registered gymnasium environment ({err}); "
-                         f"check env.version (v4 or v5 for MuJoCo).") from None
+        raise ValueError(
+            f"env.id={env_cfg.id} is not a registered gymnasium environment ({err}); "
+            f"check env.version (v4 or v5 for MuJoCo)."
+        ) from None
 
 
 class EpisodicLife(gym.Wrapper):
@@ -134,9 +140,15 @@ def spec_of(env_cfg: DictConfig) -> EnvSpec:
     env = make(env_cfg)
     obs, act = env.observation_space, env.action_space
     discrete = isinstance(act, gym.spaces.Discrete)
-    spec = EnvSpec(tuple(obs.shape), obs.dtype, () if discrete else tuple(act.shape),
-                   None if discrete else act.low.astype(np.float32), None if discrete else act.high.astype(np.float32),
-                   int(act.n) if discrete else None, env.spec.max_episode_steps if env.spec else None)
+    spec = EnvSpec(
+        tuple(obs.shape),
+        obs.dtype,
+        () if discrete else tuple(act.shape),
+        None if discrete else act.low.astype(np.float32),
+        None if discrete else act.high.astype(np.float32),
+        int(act.n) if discrete else None,
+        env.spec.max_episode_steps if env.spec else None,
+    )
     env.close()
     return spec
 

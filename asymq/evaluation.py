@@ -1,5 +1,6 @@
 """Evaluation episodes of the greedy policy (paper B.2: separate envs, 10 seeds): deterministic
 for continuous actions, ε_eval-greedy for DQN; whole games with unclipped rewards on Atari."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -52,8 +53,11 @@ class Evaluator:
 
     def __call__(self, agent: Agent, members: list[int]) -> tuple[np.ndarray, np.ndarray]:
         """Returns and lengths [E, episodes] (NaN for members not asked for)."""
-        return play(agent, [self.envs[e] if e in members else None for e in range(len(self.envs))],
-                    [self.seeds[e] for e in range(len(self.envs))])
+        return play(
+            agent,
+            [self.envs[e] if e in members else None for e in range(len(self.envs))],
+            [self.seeds[e] for e in range(len(self.envs))],
+        )
 
     def close(self) -> None:
         for row in self.envs:

@@ -12,6 +12,7 @@ critics), ``T``, and ``w_min``/``w_max``, the extreme weights times B (1 = unifo
 A new loss is a subclass with a ``weights`` method (and ``check`` for its parameters) plus a
 YAML file in ``conf/loss/``; see docs/design.md#a-new-loss and the README's example.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,13 +48,13 @@ class CriticLoss(nn.Module):
 
     def member_state(self, e: int) -> dict[str, Tensor]:
         """Member e's share of the loss state (SMSE*'s T, ...) for its checkpoint, as [1, ...]."""
-        return {k: v[e:e + 1].clone() for k, v in self.state_dict().items()}
+        return {k: v[e : e + 1].clone() for k, v in self.state_dict().items()}
 
     def load_member_state(self, e: int, state: dict[str, Tensor]) -> None:
         own = self.state_dict(keep_vars=True)
         with torch.no_grad():
             for k, v in state.items():
-                own[k][e:e + 1] = v.to(own[k].device)
+                own[k][e : e + 1] = v.to(own[k].device)
 
     def forward(self, td: Tensor) -> tuple[Tensor, dict[str, Tensor]]:
         u = self.weights(td)
@@ -138,8 +139,9 @@ class SMSEStar(SMSE):
     EBR (mean over critics): EBR < ebr_low → T·m, EBR > ebr_high → T/m (the paper's prose; its
     Algorithm 1 prints the multiplier the other way round). T is per member and checkpointed."""
 
-    def __init__(self, T: Tensor, clip: Tensor, ebr_low: Tensor, ebr_high: Tensor,
-                 multiplier: Tensor, every: Tensor) -> None:
+    def __init__(
+        self, T: Tensor, clip: Tensor, ebr_low: Tensor, ebr_high: Tensor, multiplier: Tensor, every: Tensor
+    ) -> None:
         super().__init__(T, clip)
         for name, value in dict(ebr_low=ebr_low, ebr_high=ebr_high, multiplier=multiplier).items():
             self.register_buffer(name, value.clone(), persistent=False)
@@ -147,8 +149,16 @@ class SMSEStar(SMSE):
         self.register_buffer("updates", torch.zeros_like(T, dtype=torch.long))
 
     @classmethod
-    def check(cls, T: float, clip: float | None, ebr_low: float, ebr_high: float,
-              multiplier: float, every: float, **rest: float | None) -> None:
+    def check(
+        cls,
+        T: float,
+        clip: float | None,
+        ebr_low: float,
+        ebr_high: float,
+        multiplier: float,
+        every: float,
+        **rest: float | None,
+    ) -> None:
         super().check(T=T, clip=clip)
         if not ebr_low < ebr_high:
             raise ValueError(f"loss.ebr_low must be below loss.ebr_high (got {ebr_low} >= {ebr_high}).")

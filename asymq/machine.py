@@ -1,6 +1,7 @@
 """What this machine is, as a run records it and as the layers ask it: the CPU's model (and x86
 family/model), its usable cores, and whether it has bf16 matrix instructions. Read from
 /proc/cpuinfo; no torch."""
+
 from __future__ import annotations
 
 import os
@@ -48,9 +49,11 @@ def native_bf16(text: str | None = None) -> bool | None:
     return None if flags is None else any(f in flags.split() for f in BF16_FLAGS)
 
 
-EMULATED_BF16 = ("this CPU ({cpu}) has neither AMX-BF16 nor AVX512-BF16 (no amx_bf16 or avx512_bf16 among "
-                 "lscpu's flags), so bf16 layers multiply their bf16 operands as fp32 tensors, with bf16's "
-                 "rounding and a little under fp32's speed (docs/benchmarks.md#bf16-without-bf16-instructions)")
+EMULATED_BF16 = (
+    "this CPU ({cpu}) has neither AMX-BF16 nor AVX512-BF16 (no amx_bf16 or avx512_bf16 among "
+    "lscpu's flags), so bf16 layers multiply their bf16 operands as fp32 tensors, with bf16's "
+    "rounding and a little under fp32's speed (docs/benchmarks.md#bf16-without-bf16-instructions)"
+)
 
 
 def machine() -> dict[str, Any]:
@@ -58,5 +61,10 @@ def machine() -> dict[str, Any]:
     whether the CPU has bf16 instructions (without them a bf16 layer multiplies as fp32: nets.py)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     ident, bf16 = cpu_id(), native_bf16()
-    return {"host": platform.node(), "cpu": cpu_name(), **({"cpu_id": ident} if ident else {}), "cores": cores,
-            **({"bf16_instructions": bf16} if bf16 is not None else {})}
+    return {
+        "host": platform.node(),
+        "cpu": cpu_name(),
+        **({"cpu_id": ident} if ident else {}),
+        "cores": cores,
+        **({"bf16_instructions": bf16} if bf16 is not None else {}),
+    }

@@ -5,6 +5,7 @@ Every parameter is shaped ``[E, K, ...]`` (actors have K = 1), so a member's wei
 matches ``torch.nn.Linear``'s default (U(±1/√fan_in) for weight and bias), drawn for member e
 from its own generator, so a member's initial weights do not depend on its mates.
 """
+
 from __future__ import annotations
 
 import math
@@ -57,8 +58,9 @@ class EnsembleLinear(nn.Module):
 
     compute_dtype: torch.dtype | None = None
 
-    def __init__(self, members: int, copies: int, n_in: int, n_out: int, gens: list[torch.Generator],
-                 head: bool = False) -> None:
+    def __init__(
+        self, members: int, copies: int, n_in: int, n_out: int, gens: list[torch.Generator], head: bool = False
+    ) -> None:
         super().__init__()
         self.head = head
         self.weight = nn.Parameter(torch.empty(members, copies, n_in, n_out))
@@ -77,9 +79,13 @@ class EnsembleLinear(nn.Module):
             weight, bias = weight[members, subset], bias[members, subset]
         E, K, n_in, n_out = weight.shape
         B = x.shape[-2]
-        y = _in_precision(self.compute_dtype or weight.dtype,  # a head after low-precision layers: fp32
-                          _affine, bias.reshape(E * K, 1, n_out), x.reshape(E * K, B, n_in),
-                          weight.reshape(E * K, n_in, n_out))
+        y = _in_precision(
+            self.compute_dtype or weight.dtype,  # a head after low-precision layers: fp32
+            _affine,
+            bias.reshape(E * K, 1, n_out),
+            x.reshape(E * K, B, n_in),
+            weight.reshape(E * K, n_in, n_out),
+        )
         return y.reshape(E, K, B, n_out)
 
 
@@ -100,11 +106,13 @@ def set_precision(module: nn.Module, precision: str) -> None:
 class MLP(nn.Module):
     """EnsembleLinear layers of ``sizes`` with ReLU between them (and after the last if asked)."""
 
-    def __init__(self, members: int, copies: int, sizes: list[int], gens: list[torch.Generator],
-                 relu_last: bool = False) -> None:
+    def __init__(
+        self, members: int, copies: int, sizes: list[int], gens: list[torch.Generator], relu_last: bool = False
+    ) -> None:
         super().__init__()
-        self.layers = nn.ModuleList(EnsembleLinear(members, copies, n_in, n_out, gens)
-                                    for n_in, n_out in zip(sizes[:-1], sizes[1:]))
+        self.layers = nn.ModuleList(
+            EnsembleLinear(members, copies, n_in, n_out, gens) for n_in, n_out in zip(sizes[:-1], sizes[1:])
+        )
         self.layers[-1].head = not relu_last  # a trunk (relu_last) has no output layer of its own
         self.relu_last = relu_last
 
@@ -124,8 +132,9 @@ class QEnsemble(nn.Module):
     """K critics Q(s, a) per member, one batched ensemble: obs [E, B, o], act [E, B, a] → [E, K, B]
     (or [E, M, B] for a ``subset`` [E, M] of the critics)."""
 
-    def __init__(self, members: int, critics: int, obs_dim: int, act_dim: int, hidden: list[int],
-                 gens: list[torch.Generator]) -> None:
+    def __init__(
+        self, members: int, critics: int, obs_dim: int, act_dim: int, hidden: list[int], gens: list[torch.Generator]
+    ) -> None:
         super().__init__()
         self.critics = critics
         self.net = MLP(members, critics, [obs_dim + act_dim, *hidden, 1], gens)
@@ -139,8 +148,16 @@ class QEnsemble(nn.Module):
 class DeterministicActor(nn.Module):
     """π(s) = tanh(MLP(s)) · scale + bias (CleanRL's DDPG/TD3 actor): obs [E, B, o] → [E, B, a]."""
 
-    def __init__(self, members: int, obs_dim: int, act_dim: int, hidden: list[int], scale: Tensor,
-                 bias: Tensor, gens: list[torch.Generator]) -> None:
+    def __init__(
+        self,
+        members: int,
+        obs_dim: int,
+        act_dim: int,
+        hidden: list[int],
+        scale: Tensor,
+        bias: Tensor,
+        gens: list[torch.Generator],
+    ) -> None:
         super().__init__()
         self.net = MLP(members, 1, [obs_dim, *hidden, act_dim], gens)
         self.register_buffer("scale", scale, persistent=False)
@@ -153,8 +170,16 @@ class DeterministicActor(nn.Module):
 class GaussianActor(nn.Module):
     """CleanRL's SAC actor: a tanh-squashed Gaussian with log σ squashed into [-5, 2]."""
 
-    def __init__(self, members: int, obs_dim: int, act_dim: int, hidden: list[int], scale: Tensor,
-                 bias: Tensor, gens: list[torch.Generator]) -> None:
+    def __init__(
+        self,
+        members: int,
+        obs_dim: int,
+        act_dim: int,
+        hidden: list[int],
+        scale: Tensor,
+        bias: Tensor,
+        gens: list[torch.Generator],
+    ) -> None:
         super().__init__()
         self.trunk = MLP(members, 1, [obs_dim, *hidden], gens, relu_last=True)
         self.mean = EnsembleLinear(members, 1, hidden[-1], act_dim, gens, head=True)
@@ -189,8 +214,9 @@ class EnsembleConv2d(nn.Module):
 
     compute_dtype: torch.dtype | None = None
 
-    def __init__(self, members: int, c_in: int, c_out: int, kernel: int, stride: int,
-                 gens: list[torch.Generator]) -> None:
+    def __init__(
+        self, members: int, c_in: int, c_out: int, kernel: int, stride: int, gens: list[torch.Generator]
+    ) -> None:
         super().__init__()
         self.stride = stride
         self.weight = nn.Parameter(torch.empty(members, c_out, c_in, kernel, kernel))
@@ -203,7 +229,9 @@ class EnsembleConv2d(nn.Module):
 
     def forward(self, x: Tensor, member: int) -> Tensor:
         """Member ``member``'s convolution of its own input: [B, C, H, W] → [B, C', H', W']."""
-        return _in_precision(self.compute_dtype or self.weight.dtype, self._conv, x, self.weight[member], self.bias[member])
+        return _in_precision(
+            self.compute_dtype or self.weight.dtype, self._conv, x, self.weight[member], self.bias[member]
+        )
 
     def _conv(self, x: Tensor, weight: Tensor, bias: Tensor) -> Tensor:
         return F.conv2d(x, weight, bias, self.stride)
@@ -218,8 +246,16 @@ class QNetwork(nn.Module):
     multiplied by ``obs_scale`` first (``algo.obs_scale``: 1 feeds Atari's raw 0-255 frames, as
     Tianshou's atari_dqn does; 1/255 is the Nature DQN's and CleanRL's scaling)."""
 
-    def __init__(self, members: int, obs_shape: tuple[int, ...], n_actions: int, torso: str, hidden: list[int],
-                 gens: list[torch.Generator], obs_scale: float = 1.0) -> None:
+    def __init__(
+        self,
+        members: int,
+        obs_shape: tuple[int, ...],
+        n_actions: int,
+        torso: str,
+        hidden: list[int],
+        gens: list[torch.Generator],
+        obs_scale: float = 1.0,
+    ) -> None:
         super().__init__()
         self.torso, self.obs_scale = torso, float(obs_scale)
         if torso == "mlp":
@@ -231,9 +267,13 @@ class QNetwork(nn.Module):
             flat, hidden = 16 * (h - 2) * (w - 2), [128]
         elif torso == "nature":
             c, h, w = obs_shape
-            self.convs = nn.ModuleList([EnsembleConv2d(members, c, 32, 8, 4, gens),
-                                        EnsembleConv2d(members, 32, 64, 4, 2, gens),
-                                        EnsembleConv2d(members, 64, 64, 3, 1, gens)])
+            self.convs = nn.ModuleList(
+                [
+                    EnsembleConv2d(members, c, 32, 8, 4, gens),
+                    EnsembleConv2d(members, 32, 64, 4, 2, gens),
+                    EnsembleConv2d(members, 64, 64, 3, 1, gens),
+                ]
+            )
             for k, s in ((8, 4), (4, 2), (3, 1)):
                 h, w = (h - k) // s + 1, (w - k) // s + 1
             flat, hidden = 64 * h * w, [512]

@@ -6,6 +6,7 @@ kernels at these network sizes. ``LeanAdam`` and ``LeanRMSprop`` are those optim
 step, state and ``state_dict`` are torch's own; later steps call the same kernels, in the same
 order, on lists gathered once, so the numbers are bit for bit torch's (tested).
 """
+
 from __future__ import annotations
 
 import torch
@@ -67,9 +68,23 @@ class LeanAdam(_Lean, torch.optim.Adam):
     def _lean_step(self, params, grads, exp_avgs, exp_avg_sqs, steps, group) -> None:
         beta1, beta2 = group["betas"]
         torch._foreach_add_(steps, 1)
-        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
-                           beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"], eps=group["eps"],
-                           maximize=False, grad_scale=None, found_inf=None)
+        torch._fused_adam_(
+            params,
+            grads,
+            exp_avgs,
+            exp_avg_sqs,
+            [],
+            steps,
+            amsgrad=False,
+            lr=group["lr"],
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=group["weight_decay"],
+            eps=group["eps"],
+            maximize=False,
+            grad_scale=None,
+            found_inf=None,
+        )
 
 
 class LeanRMSprop(_Lean, torch.optim.RMSprop):

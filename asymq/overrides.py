@@ -1,6 +1,7 @@
 """The command line's overrides checked before Hydra composes them: a misspelt choice or key, or an
 output directory that cannot be written, is one sentence naming the fix (``python -m asymq`` and
 ``asymq.train_from`` both ask ``problem``)."""
+
 from __future__ import annotations
 
 import difflib
@@ -39,7 +40,9 @@ def _output_dir_problem(argv: list[str], made: list[Path]) -> str | None:
         if key not in ("hydra.run.dir", "hydra.sweep.dir") or "${" in value:
             continue
         if not value.strip():  # an unset shell variable: Hydra would train into the current directory
-            return f"{key}= is empty (an unset shell variable?); give it a directory, or leave {key} out for the default."
+            return (
+                f"{key}= is empty (an unset shell variable?); give it a directory, or leave {key} out for the default."
+            )
         path = Path(value)
         if path.exists() and not path.is_dir():
             return f"{key}={value} is a file, not a directory; choose another {key}."

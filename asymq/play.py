@@ -16,6 +16,7 @@ From Python: ``load_policy(run_dir)`` gives a callable obs → action; ``record_
 env_cfg, path, seed, member)`` (asymq/video.py) records one evaluation episode of a (population)
 agent.
 """
+
 from __future__ import annotations
 
 import sys
@@ -37,8 +38,10 @@ from asymq.evaluation import play_episodes
 from asymq.recorder import read_summary, wandb_run_id
 from asymq.rundir import training_now
 
-USAGE = ("usage: python -m asymq.play <run_dir> [episodes=10] [video=false] [seed=<the run's>] "
-         "[device=cpu|cuda|auto] [wandb=disabled|offline|online]")
+USAGE = (
+    "usage: python -m asymq.play <run_dir> [episodes=10] [video=false] [seed=<the run's>] "
+    "[device=cpu|cuda|auto] [wandb=disabled|offline|online]"
+)
 KEYS = ("episodes", "video", "seed", "device", "wandb")
 
 
@@ -49,29 +52,40 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
     Raises ConfigError with one sentence naming the fix."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
-        raise ConfigError(f"no run directory at {run_dir}; pass the directory of a finished run "
-                          f"(the one holding model.pt and .hydra/config.yaml).")
+        raise ConfigError(
+            f"no run directory at {run_dir}; pass the directory of a finished run "
+            f"(the one holding model.pt and .hydra/config.yaml)."
+        )
     saved = run_dir / ".hydra" / "config.yaml"
     if not saved.exists():
         inside = sorted(p.parent.parent for p in run_dir.glob("*/.hydra/config.yaml"))
-        hint = f"pass one of the run directories inside it, e.g. {inside[0]}" if inside else \
-            "pass a directory that asymq trained into (it holds .hydra/config.yaml and model.pt)"
+        hint = (
+            f"pass one of the run directories inside it, e.g. {inside[0]}"
+            if inside
+            else "pass a directory that asymq trained into (it holds .hydra/config.yaml and model.pt)"
+        )
         raise ConfigError(f"{run_dir} is not an asymq run directory (no .hydra/config.yaml); {hint}.")
     if seed is not None and not (isinstance(seed, int) and seed >= 0):
         raise ConfigError(f"seed must be a whole number >= 0 (got {seed}); it seeds the evaluation episodes.")
     model = run_dir / "model.pt"
     if training_now(run_dir):
-        raise ConfigError(f"{run_dir} is still training (another process holds its lock); play it once it has "
-                          "finished and saved model.pt.")
+        raise ConfigError(
+            f"{run_dir} is still training (another process holds its lock); play it once it has "
+            "finished and saved model.pt."
+        )
     if not model.exists():
         try:
             summary = read_summary(run_dir) or {}
         except (ValueError, OSError):  # a damaged summary.json: the status is unknown
             summary = {}
         status = summary.get("status", "unknown")
-        fix = (f"it failed ({summary.get('error')}); train it again" if status == "failed" else
-               "rerun its training command to finish it (it resumes from its checkpoint)" if checkpoint.exists(run_dir)
-               else "rerun its training command to train it (there is no checkpoint to resume from)")
+        fix = (
+            f"it failed ({summary.get('error')}); train it again"
+            if status == "failed"
+            else "rerun its training command to finish it (it resumes from its checkpoint)"
+            if checkpoint.exists(run_dir)
+            else "rerun its training command to train it (there is no checkpoint to resume from)"
+        )
         raise ConfigError(f"{run_dir} has no model.pt (run status: {status}): only a finished run saves one; {fix}.")
     cfg = OmegaConf.load(saved)
     cfg.device = device
@@ -79,21 +93,28 @@ def load_run(run_dir: str | Path, device: str = "cpu", seed: int | None = None):
     seed = int(cfg.seed) if seed is None else int(seed)
     state, why = checkpoint.try_load(model)
     if why:
-        fix = ("rerun its training command: it resumes from the checkpoint beside it and saves model.pt again"
-               if checkpoint.exists(run_dir) else "move it aside and rerun its training command to train the model again")
+        fix = (
+            "rerun its training command: it resumes from the checkpoint beside it and saves model.pt again"
+            if checkpoint.exists(run_dir)
+            else "move it aside and rerun its training command to train the model again"
+        )
         raise ConfigError(f"{model} cannot be read ({why}); {fix}.")
     try:
         spec = envs.spec_of(cfg.env)
         agent = make_agent(cfg, spec, build_loss([cfg.loss]), [seed], dev)
         missing, unexpected = agent.load_state_dict(state, strict=False)
     except (TypeError, KeyError, RuntimeError, ValueError, AttributeError) as err:
-        raise ConfigError(f"{model} does not fit the agent its .hydra/config.yaml builds ({type(err).__name__}: "
-                          f"{str(err).splitlines()[0] if str(err) else ''}); play it with the asymq version "
-                          f"that trained it.") from None
+        raise ConfigError(
+            f"{model} does not fit the agent its .hydra/config.yaml builds ({type(err).__name__}: "
+            f"{str(err).splitlines()[0] if str(err) else ''}); play it with the asymq version "
+            f"that trained it."
+        ) from None
     if unexpected or any(not k.startswith("loss.") for k in missing):
-        raise ConfigError(f"{model} does not fit the agent its .hydra/config.yaml builds (missing "
-                          f"{[k for k in missing if not k.startswith('loss.')]}, unexpected {unexpected}); "
-                          f"play it with the asymq version that trained it.")
+        raise ConfigError(
+            f"{model} does not fit the agent its .hydra/config.yaml builds (missing "
+            f"{[k for k in missing if not k.startswith('loss.')]}, unexpected {unexpected}); "
+            f"play it with the asymq version that trained it."
+        )
     agent.eval()
     return cfg, agent, spec
 
@@ -113,16 +134,21 @@ class Policy:
         x = np.asarray(obs)
         single = x.shape == self.observation_shape
         if not single and x.shape[1:] != self.observation_shape:
-            raise ValueError(f"observation of shape {x.shape}: this policy takes {self.observation_shape} "
-                             f"or a batch (n, {', '.join(map(str, self.observation_shape))}).")
+            raise ValueError(
+                f"observation of shape {x.shape}: this policy takes {self.observation_shape} "
+                f"or a batch (n, {', '.join(map(str, self.observation_shape))})."
+            )
         batch = x[None] if single else x
         action = env_actions(self.agent.act(as_input(batch[None], self.agent.device), explore=False)[0], self.discrete)
         return action[0] if single else action
 
     def make_env(self, render_mode: str | None = None) -> gym.Env:
         """An evaluation env of the run (whole games, unclipped rewards on Atari)."""
-        return render_env(self.cfg.env) if render_mode == "rgb_array" else \
-            envs.make(self.cfg.env, train=False, render_mode=render_mode)
+        return (
+            render_env(self.cfg.env)
+            if render_mode == "rgb_array"
+            else envs.make(self.cfg.env, train=False, render_mode=render_mode)
+        )
 
 
 def load_policy(run_dir: str | Path, device: str = "cpu", seed: int | None = None) -> Policy:
@@ -138,9 +164,16 @@ def log_to_wandb(run_dir: Path, cfg: DictConfig, mode: str, returns: np.ndarray,
     Recorder gives it."""
     import wandb
 
-    run = wandb.init(project=cfg.wandb.project, entity=cfg.wandb.get("entity"), mode=mode, dir=str(run_dir),
-                     id=wandb_run_id(run_dir), resume="allow",
-                     reinit="create_new", settings=wandb.Settings(console="off", quiet=True))
+    run = wandb.init(
+        project=cfg.wandb.project,
+        entity=cfg.wandb.get("entity"),
+        mode=mode,
+        dir=str(run_dir),
+        id=wandb_run_id(run_dir),
+        resume="allow",
+        reinit="create_new",
+        settings=wandb.Settings(console="off", quiet=True),
+    )
     for i, ret in enumerate(returns):
         row: dict[str, Any] = {"play/episode": i, "play/return": float(ret)}
         if i < len(videos):
@@ -162,7 +195,9 @@ def parse(argv: list[str]) -> tuple[Path, dict[str, Any]]:
     for arg in rest:
         key, eq, value = arg.partition("=")
         if not eq:
-            raise ConfigError(f"{arg} is not a key=value pair (one run directory, then keys {', '.join(KEYS)}); {USAGE}.")
+            raise ConfigError(
+                f"{arg} is not a key=value pair (one run directory, then keys {', '.join(KEYS)}); {USAGE}."
+            )
         if key not in KEYS:
             raise ConfigError(f"unknown key {key}; the keys are {', '.join(KEYS)}.")
         opts[key] = value
@@ -170,8 +205,9 @@ def parse(argv: list[str]) -> tuple[Path, dict[str, Any]]:
         opts["episodes"] = int(opts["episodes"])
         opts["seed"] = None if opts["seed"] is None else int(opts["seed"])
     except ValueError:
-        raise ConfigError(f"episodes and seed must be whole numbers (got episodes={opts['episodes']}, "
-                          f"seed={opts['seed']}).") from None
+        raise ConfigError(
+            f"episodes and seed must be whole numbers (got episodes={opts['episodes']}, seed={opts['seed']})."
+        ) from None
     if opts["episodes"] < 1:
         raise ConfigError(f"episodes must be a whole number >= 1 (got {opts['episodes']}).")
     video = str(opts["video"]).lower()
@@ -184,18 +220,28 @@ def parse(argv: list[str]) -> tuple[Path, dict[str, Any]]:
     return Path(first), opts
 
 
-def play(run_dir: Path, episodes: int = 10, video: bool = False, seed: int | None = None, device: str = "cpu",
-         wandb: str | None = None) -> np.ndarray:
+def play(
+    run_dir: Path,
+    episodes: int = 10,
+    video: bool = False,
+    seed: int | None = None,
+    device: str = "cpu",
+    wandb: str | None = None,
+) -> np.ndarray:
     """The command's work: prints one line per episode and the mean ± std return; returns the returns."""
     cfg, agent, _ = load_run(run_dir, device, seed)
     set_numerics(cfg, agent.device)  # the run's threads and denormal flushing: its evaluation's numbers
     seed = int(cfg.seed) if seed is None else seed
     seeds = [seeding.env_seed(seed, "eval", i) for i in range(episodes)]
     videos = [run_dir / "videos" / f"play_s{seed}_ep{i}.mp4" for i in range(episodes)] if video else []
-    print(f"playing {run_dir}: {cfg.env.id}, {cfg.algo.name}+{cfg.loss.name}, {episodes} episode(s), "
-          f"seed {seed}, {agent.device}", flush=True)
-    env_list = [video_env(cfg.env, p) for p in videos] if video else \
-        [envs.make(cfg.env, train=False) for _ in range(episodes)]
+    print(
+        f"playing {run_dir}: {cfg.env.id}, {cfg.algo.name}+{cfg.loss.name}, {episodes} episode(s), "
+        f"seed {seed}, {agent.device}",
+        flush=True,
+    )
+    env_list = (
+        [video_env(cfg.env, p) for p in videos] if video else [envs.make(cfg.env, train=False) for _ in range(episodes)]
+    )
     try:
         returns, lengths = play_episodes(agent, env_list, seeds)
     finally:
@@ -203,8 +249,11 @@ def play(run_dir: Path, episodes: int = 10, video: bool = False, seed: int | Non
             env.close()  # ends each video's file
     for i, (ret, length) in enumerate(zip(returns, lengths)):
         print(f"  episode {i}: {ret:.6f} in {length} steps" + (f", video {videos[i]}" if video else ""))
-    print(f"return {returns.mean():.3f} ± {returns.std():.3f} over {episodes} episode(s) "
-          f"(min {returns.min():.3f}, max {returns.max():.3f}, mean length {lengths.mean():.1f})", flush=True)
+    print(
+        f"return {returns.mean():.3f} ± {returns.std():.3f} over {episodes} episode(s) "
+        f"(min {returns.min():.3f}, max {returns.max():.3f}, mean length {lengths.mean():.1f})",
+        flush=True,
+    )
     mode = wandb if wandb is not None else (str(cfg.wandb.mode) if video else "disabled")
     if mode != "disabled":
         log_to_wandb(run_dir, cfg, mode, returns, videos)

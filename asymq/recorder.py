@@ -3,6 +3,7 @@
 One Recorder per member. Rows are flushed as written; on resume the CSV files are cut back to
 the checkpoint's step first, so a resumed run never duplicates or drops rows.
 """
+
 from __future__ import annotations
 
 import csv
@@ -20,8 +21,19 @@ from typing import Any
 from asymq.machine import machine
 
 TIMING_COLUMNS = ("sps", "time")  # the only columns allowed to differ between identical runs
-TRAIN_COLUMNS = ("step", "episodes", "episode_return", "episode_length", "critic_loss", "actor_loss",
-                 "q_mean", "ebr", "T", "w_min", "w_max")
+TRAIN_COLUMNS = (
+    "step",
+    "episodes",
+    "episode_return",
+    "episode_length",
+    "critic_loss",
+    "actor_loss",
+    "q_mean",
+    "ebr",
+    "T",
+    "w_min",
+    "w_max",
+)
 EVAL_COLUMNS = ("step", "return_mean", "return_std", "return_min", "return_max", "length_mean", "time")
 
 
@@ -41,8 +53,10 @@ def read_summary(run_dir: Path) -> dict | None:
     try:
         summary = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise DamagedFile(f"{path} is damaged (not JSON: {getattr(err, 'msg', err)}); restore it from a copy, or "
-                          "move it aside to resume from the checkpoint without its record of earlier segments.") from None
+        raise DamagedFile(
+            f"{path} is damaged (not JSON: {getattr(err, 'msg', err)}); restore it from a copy, or "
+            "move it aside to resume from the checkpoint without its record of earlier segments."
+        ) from None
     if not isinstance(summary, dict):
         raise DamagedFile(f"{path} is damaged (not a JSON object); restore it from a copy, or move it aside.")
     return summary
@@ -55,19 +69,33 @@ def versions() -> dict[str, str]:
     import torch
 
     from asymq import __version__
-    return {"asymq": __version__, "python": platform.python_version(), "torch": torch.__version__,
-            "gymnasium": gymnasium.__version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__}
+
+    return {
+        "asymq": __version__,
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": numpy.__version__,
+    }
 
 
 def source_commit() -> str | None:
     """The git commit asymq runs from (``+dirty`` with uncommitted changes); None outside a checkout."""
     import subprocess
+
     root = Path(__file__).resolve().parent.parent
     try:
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        head = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
     return head + ("+dirty" if dirty else "")
@@ -92,10 +120,10 @@ def wandb_records(run_dir: Path) -> list:
             if 32768 - pos % 32768 < 7:  # block trailer padding
                 pos += 32768 - pos % 32768
                 continue
-            _, length, kind = struct.unpack("<IHB", raw[pos:pos + 7])
+            _, length, kind = struct.unpack("<IHB", raw[pos : pos + 7])
             if length == 0 and kind == 0 or pos + 7 + length > len(raw):
                 break
-            buf += raw[pos + 7:pos + 7 + length]
+            buf += raw[pos + 7 : pos + 7 + length]
             pos += 7 + length
             if kind in (1, 4):  # FULL or LAST fragment
                 record = pb.Record()
@@ -126,8 +154,10 @@ class WandbUnreachable(ValueError):
 
 
 WANDB_INIT_TIMEOUT_S = 20.0  # how long an online run waits for the W&B server before it gives up (wandb's own: 90)
-GO_OFFLINE = ("train with wandb.mode=offline (no account or network needed) and upload later with "
-              "`wandb sync <run_dir>/wandb/offline-run-*`.")
+GO_OFFLINE = (
+    "train with wandb.mode=offline (no account or network needed) and upload later with "
+    "`wandb sync <run_dir>/wandb/offline-run-*`."
+)
 
 
 def wandb_key_problem(mode: str) -> str | None:
@@ -174,7 +204,10 @@ class CsvLog:
             rows = max(saved.count("\n") - 1, 0)
             logging.getLogger("asymq").warning(
                 "%s was damaged or cut short; restored its %d rows up to step %d from the checkpoint",
-                self.path, rows, step)
+                self.path,
+                rows,
+                step,
+            )
         if current != saved:
             tmp = self.path.with_name(self.path.name + ".tmp")
             tmp.write_text(saved)
@@ -184,15 +217,19 @@ class CsvLog:
         with open(self.path, newline="") as f:
             rows = list(csv.reader(f))
         if not rows or tuple(rows[0]) != self.columns:
-            raise DamagedFile(f"{self.path} has other columns than this run writes; move it away or pick another "
-                              "run dir.")
+            raise DamagedFile(
+                f"{self.path} has other columns than this run writes; move it away or pick another run dir."
+            )
         broken = [i for i, r in enumerate(rows[1:], 2) if r and (len(r) != len(self.columns) or not r[0].isdigit())]
         if step and broken:
-            raise DamagedFile(f"{self.path} is damaged (line {broken[0]} is cut short) and the checkpoint holds no "
-                              "copy of it; delete the broken lines (the run then resumes without them) or "
-                              "start the run over in a new dir.")
-        kept = [rows[0]] + [r for r in rows[1:] if r and len(r) == len(self.columns) and r[0].isdigit()
-                            and int(r[0]) <= step]
+            raise DamagedFile(
+                f"{self.path} is damaged (line {broken[0]} is cut short) and the checkpoint holds no "
+                "copy of it; delete the broken lines (the run then resumes without them) or "
+                "start the run over in a new dir."
+            )
+        kept = [rows[0]] + [
+            r for r in rows[1:] if r and len(r) == len(self.columns) and r[0].isdigit() and int(r[0]) <= step
+        ]
         tmp = self.path.with_name(self.path.name + ".tmp")
         with open(tmp, "w", newline="") as f:
             csv.writer(f).writerows(kept)
@@ -200,11 +237,13 @@ class CsvLog:
 
     def rows(self) -> list[dict[str, Any]]:
         """The rows written so far, numbers as numbers (empty cells as NaN)."""
+
         def value(v: str) -> Any:
             try:
                 return int(v) if v.lstrip("-").isdigit() else float(v) if v else math.nan
             except ValueError:
                 return v
+
         self.file.flush()
         with open(self.path, newline="") as f:
             return [{k: value(v) for k, v in r.items()} for r in csv.DictReader(f)]
@@ -228,31 +267,55 @@ class CsvLog:
 class Recorder:
     """The files of one run directory (one member)."""
 
-    def __init__(self, run_dir: Path, info: dict[str, Any], extra_columns: tuple[str, ...], resume_step: int,
-                 wandb_cfg: dict[str, Any], wandb_group: str, config: dict[str, Any],
-                 more_logs: dict[str, tuple[str, ...]] | None = None, saved_files: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        run_dir: Path,
+        info: dict[str, Any],
+        extra_columns: tuple[str, ...],
+        resume_step: int,
+        wandb_cfg: dict[str, Any],
+        wandb_group: str,
+        config: dict[str, Any],
+        more_logs: dict[str, tuple[str, ...]] | None = None,
+        saved_files: dict[str, str] | None = None,
+    ) -> None:
         """``more_logs``: further CSV logs by W&B prefix and their columns (``{"bias": bias.COLUMNS}``),
         written to ``<prefix>.csv``; ``saved_files``: the checkpoint's copies of the CSVs."""
         self.run_dir, self.info = Path(run_dir), info
         saved = saved_files or {}
         columns = {"train": TRAIN_COLUMNS + extra_columns + TIMING_COLUMNS, "eval": EVAL_COLUMNS, **(more_logs or {})}
-        self.logs = {prefix: CsvLog(self.run_dir / f"{prefix}.csv", cols, resume_step, saved.get(f"{prefix}.csv"))
-                     for prefix, cols in columns.items()}  # by W&B prefix
+        self.logs = {
+            prefix: CsvLog(self.run_dir / f"{prefix}.csv", cols, resume_step, saved.get(f"{prefix}.csv"))
+            for prefix, cols in columns.items()
+        }  # by W&B prefix
         self.train, self.eval = self.logs["train"], self.logs["eval"]
         previous = read_summary(self.run_dir) or {}
         returns = self.eval.column("return_mean")
         self.summary: dict[str, Any] = {
-            "status": "running", "step": resume_step, **info,
-            "final_eval_return": returns[-1] if returns else None, "best_eval_return": max(returns, default=None),
+            "status": "running",
+            "step": resume_step,
+            **info,
+            "final_eval_return": returns[-1] if returns else None,
+            "best_eval_return": max(returns, default=None),
             "wall_time_s": previous.get("wall_time_s", 0.0) if resume_step else 0.0,
-            "resumed_from_step": resume_step or None, "error": None, "versions": versions(),
+            "resumed_from_step": resume_step or None,
+            "error": None,
+            "versions": versions(),
             # one entry per start or resume: which code trained from which step, where; a resume also
             # records the furthest step the previous segment's summary reached (previous_step > from_step:
             # those steps were lost with the machine and are trained again; asymq/report/stretches.py)
-            "segments": (previous.get("segments", []) if resume_step else []) + [
-                {"from_step": resume_step, "commit": source_commit(), "machine": machine(),
-                 "members": info.get("members"), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                 **({"previous_step": previous.get("step")} if resume_step else {})}]}
+            "segments": (previous.get("segments", []) if resume_step else [])
+            + [
+                {
+                    "from_step": resume_step,
+                    "commit": source_commit(),
+                    "machine": machine(),
+                    "members": info.get("members"),
+                    "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                    **({"previous_step": previous.get("step")} if resume_step else {}),
+                }
+            ],
+        }
         if resume_step:
             self.summary["checkpoint_step"] = resume_step  # the checkpoint it resumed from is on disk
         if resume_step and "flops_per_env_step" in previous:
@@ -266,24 +329,48 @@ class Recorder:
         if cfg["mode"] == "disabled":
             return None
         import wandb
-        for var in ("WANDB_MODE", "WANDB_API_KEY"):  # set but empty (an unset shell variable): wandb would refuse its settings
+
+        for var in (
+            "WANDB_MODE",
+            "WANDB_API_KEY",
+        ):  # set but empty (an unset shell variable): wandb would refuse its settings
             if os.environ.get(var) == "":
                 del os.environ[var]
-        logged = {(p, row["step"]) for row in wandb_history(self.run_dir) if "step" in row
-                  for p in self.logs if any(k.startswith(p + "/") for k in row)} if resume_step else set()
+        logged = (
+            {
+                (p, row["step"])
+                for row in wandb_history(self.run_dir)
+                if "step" in row
+                for p in self.logs
+                if any(k.startswith(p + "/") for k in row)
+            }
+            if resume_step
+            else set()
+        )
         info = self.info
         try:
             run = wandb.init(
-                project=cfg["project"], entity=cfg.get("entity"), mode=cfg["mode"], dir=str(self.run_dir),
-                id=wandb_run_id(self.run_dir), resume="allow",
-                name=self.run_dir.name, group=group, job_type=f"{info['algo']}+{info['loss']}",
-                tags=[info["env"], info["algo"], info["loss"]], config=config, reinit="create_new",
-                settings=wandb.Settings(console="off", quiet=True, init_timeout=WANDB_INIT_TIMEOUT_S))
+                project=cfg["project"],
+                entity=cfg.get("entity"),
+                mode=cfg["mode"],
+                dir=str(self.run_dir),
+                id=wandb_run_id(self.run_dir),
+                resume="allow",
+                name=self.run_dir.name,
+                group=group,
+                job_type=f"{info['algo']}+{info['loss']}",
+                tags=[info["env"], info["algo"], info["loss"]],
+                config=config,
+                reinit="create_new",
+                settings=wandb.Settings(console="off", quiet=True, init_timeout=WANDB_INIT_TIMEOUT_S),
+            )
         except Exception as err:
             if cfg["mode"] != "online":
                 raise
-            raise WandbUnreachable(f"wandb.mode=online could not start a W&B run within {WANDB_INIT_TIMEOUT_S:.0f} s "
-                                   f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}); {GO_OFFLINE}") from None
+            raise WandbUnreachable(
+                f"wandb.mode=online could not start a W&B run within {WANDB_INIT_TIMEOUT_S:.0f} s "
+                f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}); {GO_OFFLINE}"
+            ) from None
         run.define_metric("step")
         for prefix in (*self.logs, "video"):  # W&B keys: <prefix>/<column>, against "step"
             run.define_metric(f"{prefix}/*", step_metric="step")
@@ -325,14 +412,16 @@ class Recorder:
         self.log("eval", row)
         ret = row["return_mean"]
         best = self.summary["best_eval_return"]
-        self.summary.update(step=row["step"], final_eval_return=ret,
-                            best_eval_return=ret if best is None or ret > best else best)
+        self.summary.update(
+            step=row["step"], final_eval_return=ret, best_eval_return=ret if best is None or ret > best else best
+        )
         self._write_summary()
 
     def log_video(self, path: Path, step: int) -> None:
         """An evaluation episode's mp4 into the W&B run (``video/eval``), when there is one."""
         if self.wandb is not None:
             import wandb
+
             self.wandb.log({"step": step, "video/eval": wandb.Video(str(path), format="mp4")})
 
     def checkpointed(self, step: int) -> None:

@@ -6,6 +6,7 @@ launchers import it at the top.
 A finished run is never trained again: a lone run refuses (FinishedRun, exit 2); a sweep, a pack
 or a campaign skips it with ``FinishedRun.skipping``. A run that failed says so with RunFailed.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -31,6 +32,7 @@ class Member:
     """One job of a population: its config and the run dir it trains into, and, from the CLI and
     the launchers only, its command-line overrides (the W&B group, the resume command) and the
     hydra node saved as its .hydra/hydra.yaml."""
+
     cfg: DictConfig
     run_dir: Path
     overrides: list[str] | None = None
@@ -49,8 +51,10 @@ class FinishedRun(ConfigError):
     """The run directory already holds a finished run."""
 
     def __init__(self, run_dir: Path, final_return: float | None) -> None:
-        super().__init__(f"{run_dir} already holds a finished run; choose another hydra.run.dir "
-                         f"(or delete that directory to redo it).")
+        super().__init__(
+            f"{run_dir} already holds a finished run; choose another hydra.run.dir "
+            f"(or delete that directory to redo it)."
+        )
         self.run_dir, self.final_return = run_dir, final_return
         self.skipping = f"skipping {run_dir}: it already holds a finished run"
 
@@ -107,7 +111,8 @@ def holds_nothing(run_dir: Path) -> bool:
     """No checkpoint and no logged row (a CSV holds at most its header): a start that failed
     before it trained anything."""
     return not checkpoint.exists(run_dir) and not any(
-        len((run_dir / n).read_text().splitlines()) > 1 for n in CSV_FILES if (run_dir / n).exists())
+        len((run_dir / n).read_text().splitlines()) > 1 for n in CSV_FILES if (run_dir / n).exists()
+    )
 
 
 def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
@@ -124,22 +129,36 @@ def check_run_dir(cfg: DictConfig, run_dir: Path) -> bool:
             if not isinstance(old, dict):
                 raise ValueError("not a mapping of settings")
         except Exception as err:  # noqa: BLE001 - yaml's and OmegaConf's errors have many types
-            raise ConfigError(f"{saved} is damaged ({(str(err).splitlines() or [type(err).__name__])[0]}); it records the "
-                              "settings a resume must match: restore it from a copy, or choose another "
-                              "hydra.run.dir.") from None
+            raise ConfigError(
+                f"{saved} is damaged ({(str(err).splitlines() or [type(err).__name__])[0]}); it records the "
+                "settings a resume must match: restore it from a copy, or choose another "
+                "hydra.run.dir."
+            ) from None
         new = OmegaConf.to_container(cfg, resolve=True)
         for key in keys_where("resume"):
             old.pop(key, None), new.pop(key, None)
         diff = config_diff(old, new)
         if diff and holds_nothing(run_dir):
-            log.warning("%s held a start with other settings (%s) that logged nothing; starting over there with "
-                        "the new settings", run_dir, ", ".join(diff))
-            for name in (".hydra/config.yaml", ".hydra/overrides.yaml", ".hydra/hydra.yaml", *CSV_FILES, "summary.json"):
+            log.warning(
+                "%s held a start with other settings (%s) that logged nothing; starting over there with "
+                "the new settings",
+                run_dir,
+                ", ".join(diff),
+            )
+            for name in (
+                ".hydra/config.yaml",
+                ".hydra/overrides.yaml",
+                ".hydra/hydra.yaml",
+                *CSV_FILES,
+                "summary.json",
+            ):
                 (run_dir / name).unlink(missing_ok=True)
             return False
         if diff:
-            raise ConfigError(f"{run_dir} holds a run with other settings ({', '.join(diff)}); resume it "
-                              f"with the same overrides or choose another hydra.run.dir.")
+            raise ConfigError(
+                f"{run_dir} holds a run with other settings ({', '.join(diff)}); resume it "
+                f"with the same overrides or choose another hydra.run.dir."
+            )
     return saved.exists() and checkpoint.exists(run_dir)
 
 
@@ -153,8 +172,9 @@ def lock_run_dir(run_dir: Path) -> TextIO:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.close()
-            raise ConfigError(f"another process is training in {run_dir}; wait for it or choose another "
-                              f"hydra.run.dir.") from None
+            raise ConfigError(
+                f"another process is training in {run_dir}; wait for it or choose another hydra.run.dir."
+            ) from None
         try:  # the holder we waited on may have removed the file: lock the one now at the path
             if os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino:
                 return handle
@@ -209,6 +229,9 @@ def resume_command(members: list[Member]) -> str:
     from_cli = Path(sys.argv[0]).parts[-2:] == ("asymq", "__main__.py")
     args = sys.argv[1:] if from_cli else (["--multirun"] if sweep else []) + list(first.overrides or [])
     args = [a for a in args if not a.lstrip("+~").startswith(("hydra.run.dir=", "hydra.sweep.dir="))]
-    pin = (f"hydra.sweep.dir={os.path.abspath(str(first.hydra.sweep.dir))}" if sweep
-           else f"hydra.run.dir={first.run_dir.resolve()}")
+    pin = (
+        f"hydra.sweep.dir={os.path.abspath(str(first.hydra.sweep.dir))}"
+        if sweep
+        else f"hydra.run.dir={first.run_dir.resolve()}"
+    )
     return shlex.join(["python", "-m", "asymq", *args, pin])

@@ -4,6 +4,7 @@ The trainer's step counts env transitions per member and moves ``stride`` (the m
 envs) at a time, so a step schedule is due at the step that passes its mark, not only at an exact
 multiple.
 """
+
 from __future__ import annotations
 
 

@@ -4,6 +4,7 @@ Every member draws from its own generators, one per purpose, all derived from it
 its results never depend on its population-mates, and a new consumer of randomness (say, the
 bias measurement) gets a new stream instead of shifting an existing one.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,8 +12,17 @@ import torch
 from torch import Tensor
 
 # A stream's number is part of the seed derivation: append new streams, never renumber.
-STREAMS = {"init": 0, "explore": 1, "replay": 2, "update": 3, "env": 4, "eval": 5, "resume": 6, "eval_act": 7,
-           "bias": 8}
+STREAMS = {
+    "init": 0,
+    "explore": 1,
+    "replay": 2,
+    "update": 3,
+    "env": 4,
+    "eval": 5,
+    "resume": 6,
+    "eval_act": 7,
+    "bias": 8,
+}
 
 
 def derive(seed: int, stream: str, *extra: int) -> int:

@@ -3,6 +3,7 @@
 checks (asymq/checks.py) → run dirs (asymq/rundir.py) → building (asymq/build.py) → the Trainer.
 Bad input fails in the first two, in a second, before any environment or network exists.
 """
+
 from __future__ import annotations
 
 import logging
@@ -53,8 +54,7 @@ def _train_locked(members: list[Member]) -> list[float | None]:
     agent = make_agent(cfg, spec, build_loss([m.cfg.loss for m in members]), seeds, device)
     buffer = make_buffer(cfg, spec, len(members), device)
     recorders = make_recorders(members, agent, device, step, [s.get("files") for s in states] if states else None)
-    trainer = Trainer(cfg, agent, buffer, recorders, [m.run_dir for m in members], seeds,
-                      resume_command(members), step)
+    trainer = Trainer(cfg, agent, buffer, recorders, [m.run_dir for m in members], seeds, resume_command(members), step)
     if states:
         trainer.load_checkpoints(states)
         log.info("resumed %d run(s) from step %d", len(members), step)

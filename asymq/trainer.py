@@ -8,6 +8,7 @@ random actions while t < learning_starts, updates while t > learning_starts (``a
 env step, fractions accumulated exactly), the policy when t % policy_frequency == 0. CSV rows
 are labelled with the transitions done after the step.
 """
+
 from __future__ import annotations
 
 import logging
@@ -23,8 +24,17 @@ from omegaconf import DictConfig
 from asymq import checkpoint, envs, seeding
 from asymq.agents.base import Agent, as_input, env_actions
 from asymq.buffer import Batch, ReplayBuffer
-from asymq.components import (BiasMeasurement, Checkpoints, Clock, Component, Evaluation, FlopCount, Population,
-                              Progress, TrainLog)
+from asymq.components import (
+    BiasMeasurement,
+    Checkpoints,
+    Clock,
+    Component,
+    Evaluation,
+    FlopCount,
+    Population,
+    Progress,
+    TrainLog,
+)
 from asymq.recorder import Recorder
 from asymq.schedule import EverySteps
 from asymq.tree import member_slice, stack_members
@@ -64,8 +74,17 @@ class StopSignals:
 
 
 class Trainer:
-    def __init__(self, cfg: DictConfig, agent: Agent, buffer: ReplayBuffer, recorders: list[Recorder],
-                 run_dirs: list[Path], seeds: list[int], resume_hint: str = "the same command", step: int = 0) -> None:
+    def __init__(
+        self,
+        cfg: DictConfig,
+        agent: Agent,
+        buffer: ReplayBuffer,
+        recorders: list[Recorder],
+        run_dirs: list[Path],
+        seeds: list[int],
+        resume_hint: str = "the same command",
+        step: int = 0,
+    ) -> None:
         """``step``: where the run resumes (the components' schedules and clocks start there)."""
         self.agent, self.buffer, self.seeds, self.E = agent, buffer, seeds, len(seeds)
         self.resume_hint = resume_hint  # the command that resumes these runs, printed when stopped
@@ -75,7 +94,9 @@ class Trainer:
         self.replay_gens = seeding.generators(seeds, "replay", agent.device)
         self.step, self.credit = step, Fraction(0)
         self.pop = Population(agent, recorders, run_dirs, seeds, np.ones(self.E, bool))
-        self.envs, self.obs = envs.make_vector(cfg.env, [seeding.env_seed(s, "env", j) for s in seeds for j in range(N)])
+        self.envs, self.obs = envs.make_vector(
+            cfg.env, [seeding.env_seed(s, "env", j) for s in seeds for j in range(N)]
+        )
         buffer.start(self.obs)
 
         every = lambda key, at_last=True: EverySteps(int(cfg[key]), N, self.total_steps, at_last)
@@ -84,9 +105,12 @@ class Trainer:
         evaluation = Evaluation(self.pop, every("eval_every"), cfg)
         self.bias = BiasMeasurement(self.pop, cfg, N, clock) if int(cfg.bias.points) else None
         self.components: list[Component] = [
-            self.train_log, evaluation, Progress(step, self.total_steps, self.learning_starts, evaluation),
+            self.train_log,
+            evaluation,
+            Progress(step, self.total_steps, self.learning_starts, evaluation),
             *([self.bias] if self.bias is not None else []),
-            Checkpoints(every("checkpoint_every", at_last=False), self.save_checkpoint)]
+            Checkpoints(every("checkpoint_every", at_last=False), self.save_checkpoint),
+        ]
         self.flops = FlopCount(self.pop, self.batch_size, self.utd)
 
     def sample(self) -> Batch:
@@ -116,7 +140,11 @@ class Trainer:
                     if self.pop.alive.any() and component.due(self.step):  # one may stop the last member
                         component(self.step)
         except BaseException as err:
-            why = err.sentence if isinstance(err, checkpoint.NoSpace) else f"{type(err).__name__} at step {self.step}: {err}"
+            why = (
+                err.sentence
+                if isinstance(err, checkpoint.NoSpace)
+                else f"{type(err).__name__} at step {self.step}: {err}"
+            )
             for e in self.pop.living():
                 if self.pop.recorders[e].summary["status"] == "running":
                     self.pop.recorders[e].finish("failed", why)
@@ -164,9 +192,12 @@ class Trainer:
     def save_checkpoint(self) -> None:
         """Each living member's checkpoint: the loop's state, the agent's, the buffer's, the
         components' and copies of the CSVs (to repair damaged ones on resume)."""
-        state = {"version": checkpoint.VERSION, "step": self.step,
-                 "credit": (self.credit.numerator, self.credit.denominator),
-                 "replay_gens": seeding.get_states(self.replay_gens)}
+        state = {
+            "version": checkpoint.VERSION,
+            "step": self.step,
+            "credit": (self.credit.numerator, self.credit.denominator),
+            "replay_gens": seeding.get_states(self.replay_gens),
+        }
         for e in self.pop.living():
             member = member_slice(state, e)
             member["agent"] = self.agent.member_checkpoint(e)
@@ -193,8 +224,9 @@ class Trainer:
                     component.load_state_dict(e, member[component.name])
         # The interrupted episodes cannot be continued (the simulator state is not saved): start
         # new ones, seeded from the resume step, and leave the old rows' transitions as they are.
-        self.obs, _ = self.envs.reset(seed=[seeding.env_seed(s, "resume", self.step, j) for s in self.seeds
-                                            for j in range(self.N)])
+        self.obs, _ = self.envs.reset(
+            seed=[seeding.env_seed(s, "resume", self.step, j) for s in self.seeds for j in range(self.N)]
+        )
         self.buffer.start(self.obs)
 
     def _finish(self) -> list[float | None]:
@@ -208,8 +240,11 @@ class Trainer:
             try:
                 checkpoint.save_model(self.pop.run_dirs[e] / "model.pt", member_slice(model, e))
             except checkpoint.NoSpace as err:  # the checkpoint stays: rerunning the command finishes the run
-                again = ("it resumes from its last checkpoint and saves model.pt" if checkpoint.exists(self.pop.run_dirs[e])
-                         else "it trains the run again (it had no checkpoint)")
+                again = (
+                    "it resumes from its last checkpoint and saves model.pt"
+                    if checkpoint.exists(self.pop.run_dirs[e])
+                    else "it trains the run again (it had no checkpoint)"
+                )
                 recorder.finish("failed", f"{err.sentence}; free space and rerun the same command: {again}")
                 log.error("%s", recorder.summary["error"])
                 results.append(None)

@@ -1,5 +1,6 @@
 """A population's state as nested dicts, lists and tensors whose first axis is the member: one
 member's part of it, and a population's parts stacked back (checkpoints, model.pt)."""
+
 from __future__ import annotations
 
 from typing import Any
@@ -10,7 +11,7 @@ import torch
 def member_slice(tree: Any, e: int) -> Any:
     """Member e's part of a nested state: tensors with a leading member axis become [1, ...]."""
     if isinstance(tree, torch.Tensor):
-        return tree[e:e + 1].clone() if tree.dim() else tree.clone()
+        return tree[e : e + 1].clone() if tree.dim() else tree.clone()
     if isinstance(tree, dict):
         return {k: member_slice(v, e) for k, v in tree.items()}
     if isinstance(tree, (list, tuple)):

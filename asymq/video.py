@@ -5,6 +5,7 @@ of a population into a file (during training: components.Evaluation; afterwards:
 Importing this module chooses MuJoCo's offscreen OpenGL backend, which must happen before mujoco
 is first imported; asymq.play imports it first for that reason.
 """
+
 from __future__ import annotations
 
 import ctypes.util
@@ -52,6 +53,7 @@ class MinAtarFrames(gym.Wrapper):
     def __init__(self, env: gym.Env, scale: int = 16) -> None:
         super().__init__(env)
         from matplotlib import colormaps
+
         channels = env.observation_space.shape[-1]
         colours = colormaps["cubehelix"](np.linspace(0, 1, channels + 2)[1:-1])[:, :3]
         self.palette = (np.vstack([np.zeros(3), colours]) * 255).round().astype(np.uint8)
@@ -82,9 +84,11 @@ class Mp4(gym.wrappers.RecordVideo):
             raise RuntimeError(f"render() returned {type(frame).__name__}, not an RGB frame")
         if self._writer is None:
             import imageio.v2 as imageio
+
             # macro_block_size 2: H.264 in yuv420p wants even sides; others are padded up by one pixel
-            self._writer = imageio.get_writer(self.path, fps=self.frames_per_sec, codec="libx264",
-                                              macro_block_size=2, ffmpeg_log_level="error")
+            self._writer = imageio.get_writer(
+                self.path, fps=self.frames_per_sec, codec="libx264", macro_block_size=2, ffmpeg_log_level="error"
+            )
         self._writer.append_data(np.ascontiguousarray(frame))
         self.frames += 1
 
@@ -97,7 +101,7 @@ class Mp4(gym.wrappers.RecordVideo):
 
 RENDER_FIX = {
     "mujoco": "MuJoCo renders offscreen through MUJOCO_GL (here {gl}): install EGL (apt-get install libegl1) "
-              "or OSMesa (apt-get install libosmesa6) and set MUJOCO_GL=egl or MUJOCO_GL=osmesa",
+    "or OSMesa (apt-get install libosmesa6) and set MUJOCO_GL=egl or MUJOCO_GL=osmesa",
     "classic": "classic control renders with pygame: pip install pygame",
     "minatar": "MinAtar frames are drawn with matplotlib: pip install matplotlib",
     "atari": "the ALE renders its own frames: reinstall ale-py",
@@ -137,7 +141,9 @@ def video_env(env_cfg: DictConfig, path: Path) -> Mp4:
         return Mp4(env, path, VIDEO_FPS.get(str(env_cfg.family)))
     except gym.error.DependencyNotInstalled as err:
         env.close()
-        raise ConfigError(f"videos need gymnasium's RecordVideo, which needs moviepy ({err}); pip install moviepy.") from None
+        raise ConfigError(
+            f"videos need gymnasium's RecordVideo, which needs moviepy ({err}); pip install moviepy."
+        ) from None
 
 
 def record_episode(agent: Any, env_cfg: DictConfig, path: Path, seed: int, member: int = 0) -> Path:

@@ -9,6 +9,7 @@ and reports simulator steps per second. A Monte-Carlo return costs at most 500 s
 paper's point (10,000 pairs) costs at most 5M steps, and a run's 20 points at most 100M: the
 extrapolation below is that upper bound (a policy that falls early costs less).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,8 +24,17 @@ from asymq.build import build_loss, make_agent
 
 def rate(env: str, pairs: int, sims: int) -> float:
     """Simulator steps per second of one measurement (exploration + Monte-Carlo rollouts)."""
-    cfg = compose(["algo=ddpg", f"env={env}", "bias.points=1", f"bias.pairs={pairs}", "bias.transitions=2000",
-                   f"bias.envs={sims}", "device=cpu"])
+    cfg = compose(
+        [
+            "algo=ddpg",
+            f"env={env}",
+            "bias.points=1",
+            f"bias.pairs={pairs}",
+            "bias.transitions=2000",
+            f"bias.envs={sims}",
+            "device=cpu",
+        ]
+    )
     spec = envs.spec_of(cfg.env)
     agent = make_agent(cfg, spec, build_loss([cfg.loss]), [1], torch.device("cpu"))
     meter = BiasMeter(cfg, [1])

@@ -15,6 +15,7 @@ so they leave out the faster random warm-up and the arm's evaluations (on MuJoCo
 5,000 steps), which the campaign's own runs show in their wall time (docs/results.md, every run).
 Rows run one after another in ``--rounds`` interleaved rounds; read the median.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,20 +41,28 @@ def main() -> None:
         sys.exit(f"error: --threads {args.threads}: give 1 or more torch threads per process.")
     bad = [a for a in args.arm if "=" not in a]
     if bad:
-        sys.exit(f"error: {' '.join(bad)} is not an override; give the arm as k=v pairs, e.g. algo=dqn env=minatar_breakout.")
+        sys.exit(
+            f"error: {' '.join(bad)} is not an override; give the arm as k=v pairs, e.g. algo=dqn env=minatar_breakout."
+        )
     precision = next((a.split("=", 1)[1] for a in args.arm if a.startswith("precision=")), "fp32")
     arm = " ".join(a for a in args.arm if not a.startswith("precision="))
     sizes = [int(n) for n in args.members.split(",")]
     per_member: dict[int, list[float]] = {n: [] for n in sizes}
     for rnd in range(args.rounds):
         for n in sizes:
-            done = collect([spawn("asymq", n, args.threads, args.steps, args.warmup, {}, precision, arm)
-                            for _ in range(args.side_by_side)])
+            done = collect(
+                [
+                    spawn("asymq", n, args.threads, args.steps, args.warmup, {}, precision, arm)
+                    for _ in range(args.side_by_side)
+                ]
+            )
             per_member[n].append(statistics.mean(d["sps"] for d in done) / n)
             print(f"  round {rnd + 1}: E={n}: {per_member[n][-1]:.0f} steps/s per member", file=sys.stderr, flush=True)
-    print(f"{arm} precision={precision}: {args.side_by_side} pack(s) side by side, "
-          f"{args.threads} thread(s) each, {args.warmup} random steps then "
-          f"{args.steps} trained, median of {args.rounds} round(s)")
+    print(
+        f"{arm} precision={precision}: {args.side_by_side} pack(s) side by side, "
+        f"{args.threads} thread(s) each, {args.warmup} random steps then "
+        f"{args.steps} trained, median of {args.rounds} round(s)"
+    )
     print("| members per pack | steps/s per member | member-steps/s, all packs | hours for 1M steps |")
     print("|---|---|---|---|")
     for n in sizes:

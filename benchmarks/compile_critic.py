@@ -8,6 +8,7 @@ would in the trainer. Both variants run on the same agent and buffer, in interle
 ``--updates`` critic steps; read the ratio. ``--mode``: torch.compile's mode (default,
 max-autotune-no-cudagraphs, reduce-overhead).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,9 @@ def main() -> None:
     args = parser.parse_args()
     device = torch.device("cpu")
     buffer, spec = random_buffer(["env=hopper"], 5000, device, args.members)
-    agent = agent_for(["algo=ddpg", "loss=smse", "env=hopper", f"precision={args.precision}"], spec, device,
-                      args.members)
+    agent = agent_for(
+        ["algo=ddpg", "loss=smse", "env=hopper", f"precision={args.precision}"], spec, device, args.members
+    )
     gens = seeding.generators(list(range(args.members)), "replay", device)
     sample = lambda: buffer.sample(256, gens, agent.gamma)
 
@@ -49,8 +51,10 @@ def main() -> None:
     compiled = torch.compile(critic_loss, mode=None if args.mode == "default" else args.mode, dynamic=False)
     t0 = time.perf_counter()
     critic_step(compiled)
-    print(f"critic step, DDPG+SMSE, Hopper-v4 sizes, E={args.members}, {args.precision}, cpu, 1 thread; "
-          f"torch.compile mode={args.mode} (compiled in {time.perf_counter() - t0:.0f} s)")
+    print(
+        f"critic step, DDPG+SMSE, Hopper-v4 sizes, E={args.members}, {args.precision}, cpu, 1 thread; "
+        f"torch.compile mode={args.mode} (compiled in {time.perf_counter() - t0:.0f} s)"
+    )
     for r in range(args.rounds):
         ms = {}
         for name, fn in (("eager", critic_loss), ("compiled", compiled)):
@@ -60,8 +64,10 @@ def main() -> None:
             for _ in range(args.updates):
                 critic_step(fn)
             ms[name] = (time.perf_counter() - t) / args.updates * 1e3
-        print(f"  round {r + 1}: eager {ms['eager']:.2f} ms, compiled {ms['compiled']:.2f} ms "
-              f"(compiled / eager = {ms['compiled'] / ms['eager']:.2f})")
+        print(
+            f"  round {r + 1}: eager {ms['eager']:.2f} ms, compiled {ms['compiled']:.2f} ms "
+            f"(compiled / eager = {ms['compiled'] / ms['eager']:.2f})"
+        )
 
 
 if __name__ == "__main__":

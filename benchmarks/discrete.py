@@ -11,6 +11,7 @@ RMSprop (MinAtar), SMSE fp32 is also timed with torch's own RMSprop in place of 
 Training speed runs the real CLI (DQN+SMSE at fp32 and bf16), each run its own process, after the
 warm-up (Atari: 10 envs per run, 1 update per 10 env steps), with the process's peak RSS.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,8 +33,9 @@ TORCH_RMSPROP = "SMSE fp32 torch's RMSprop"
 def with_torch_rmsprop(agent):
     """The agent with torch's centred foreach RMSprop, at its settings, in place of LeanRMSprop."""
     group = agent.optims["critic"].param_groups[0]
-    agent.optims["critic"] = torch.optim.RMSprop(agent.critic.parameters(), lr=group["lr"], alpha=group["alpha"],
-                                                 eps=group["eps"], centered=True, foreach=True)
+    agent.optims["critic"] = torch.optim.RMSprop(
+        agent.critic.parameters(), lr=group["lr"], alpha=group["alpha"], eps=group["eps"], centered=True, foreach=True
+    )
     return agent
 
 
@@ -58,8 +60,20 @@ def env_steps_per_second(env: str, overrides: list[str], steps: int, device: tor
     log_every = max(steps // 5 // N, 1) * N
     total = warmup + steps - (warmup + steps) % N
     extra = ["env.max_episode_steps=20000"] if "atari" in env else []  # caps the one evaluation game (frames)
-    return trained_sps(["algo=dqn", f"env={env}", *overrides, f"total_steps={total}", f"eval_every={total}",
-                        "eval_episodes=1", f"device={device.type}", *extra], warmup, log_every)
+    return trained_sps(
+        [
+            "algo=dqn",
+            f"env={env}",
+            *overrides,
+            f"total_steps={total}",
+            f"eval_every={total}",
+            "eval_episodes=1",
+            f"device={device.type}",
+            *extra,
+        ],
+        warmup,
+        log_every,
+    )
 
 
 def main() -> None:
@@ -77,15 +91,18 @@ def main() -> None:
         ms = update_times(env, args.updates, device)
         steps = args.minatar_steps if "minatar" in env else args.atari_steps
         lean = f", LeanRMSprop / torch's = {ms['SMSE fp32'] / ms[TORCH_RMSPROP]:.3f}" if TORCH_RMSPROP in ms else ""
-        print(f"DQN on {ENVS[env]}, {device}, 1 thread: update (batch 32) "
-              + ", ".join(f"{k} {v:.2f} ms" for k, v in ms.items())
-              + f" (SMSE / MSE = {ms['SMSE fp32'] / ms['MSE fp32']:.3f}, SMSE fp32 / bf16 = "
-              f"{ms['SMSE fp32'] / ms['SMSE bf16']:.2f}{lean})")
+        print(
+            f"DQN on {ENVS[env]}, {device}, 1 thread: update (batch 32) "
+            + ", ".join(f"{k} {v:.2f} ms" for k, v in ms.items())
+            + f" (SMSE / MSE = {ms['SMSE fp32'] / ms['MSE fp32']:.3f}, SMSE fp32 / bf16 = "
+            f"{ms['SMSE fp32'] / ms['SMSE bf16']:.2f}{lean})"
+        )
         if args.updates_only:
             continue
         for precision in ("fp32", "bf16"):
             sps, rss = env_steps_per_second(env, ["loss=smse", f"precision={precision}"], steps, device)
             print(f"  training DQN+SMSE {precision}: {sps:.0f} env steps/s, peak RSS {rss:.0f} MB")
+
 
 if __name__ == "__main__":
     main()

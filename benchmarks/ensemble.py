@@ -10,6 +10,7 @@ below the way watchernyu/REDQ does it (N nn.Sequential critics, one Adam each, P
 them), interleaved. Part 2 trains REDQ (fp32, bf16) and SAC-S+SMSE on Hopper-v4 through the real
 CLI, each in its own process, and reports env steps/s after the warm-up and peak RSS.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,11 +29,22 @@ from update_time import agent_for, random_buffer, trained_sps
 class LoopREDQ:
     """Reference REDQ update: N separate critics in Python lists (as in watchernyu/REDQ)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, device: torch.device, N: int = 10, M: int = 2, G: int = 20,
-                 hidden: int = 256, lr: float = 3e-4) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        device: torch.device,
+        N: int = 10,
+        M: int = 2,
+        G: int = 20,
+        hidden: int = 256,
+        lr: float = 3e-4,
+    ) -> None:
         def mlp(n_in: int, n_out: int) -> nn.Sequential:
-            return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
-                                 nn.Linear(hidden, n_out)).to(device)
+            return nn.Sequential(
+                nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, n_out)
+            ).to(device)
+
         self.N, self.M, self.G, self.act_dim = N, M, G, act_dim
         self.qs = [mlp(obs_dim + act_dim, 1) for _ in range(N)]
         self.q_targets = [copy.deepcopy(q) for q in self.qs]
@@ -56,10 +68,11 @@ class LoopREDQ:
             obs, act, rew, nxt, disc = (x[0] for x in b)
             with torch.no_grad():
                 next_a, next_logp = self.sample(nxt)
-                idx = torch.randperm(self.N)[:self.M]
+                idx = torch.randperm(self.N)[: self.M]
                 q_next = torch.cat([self.q_targets[i](torch.cat([nxt, next_a], -1)) for i in idx], -1)
-                y = rew[:, None] + disc[:, None] * (q_next.min(-1, keepdim=True).values
-                                                                 - self.log_alpha.exp() * next_logp)
+                y = rew[:, None] + disc[:, None] * (
+                    q_next.min(-1, keepdim=True).values - self.log_alpha.exp() * next_logp
+                )
             q = torch.cat([qi(torch.cat([obs, act], -1)) for qi in self.qs], -1)
             loss = (q - y).pow(2).mean() * self.N
             for opt in self.q_opts:
@@ -106,9 +119,11 @@ def update_time(steps: int, device: torch.device) -> None:
     ours_bf16 = agent_for(["algo=redq", "loss=mse", "env=hopper", "precision=bf16"], spec, device)
     ref = LoopREDQ(spec.obs_shape[0], spec.act_shape[0], device)
     step = iter(range(10**9))
-    run = {"batched ensemble (asymq), fp32": lambda: ours.update(sample, next(step), 20),
-           "batched ensemble (asymq), bf16": lambda: ours_bf16.update(sample, next(step), 20),
-           "loop over N critics (reference)": lambda: ref.update(sample)}
+    run = {
+        "batched ensemble (asymq), fp32": lambda: ours.update(sample, next(step), 20),
+        "batched ensemble (asymq), bf16": lambda: ours_bf16.update(sample, next(step), 20),
+        "loop over N critics (reference)": lambda: ref.update(sample),
+    }
     for fn in run.values():
         fn()  # warm-up
     times = {name: [] for name in run}
@@ -120,14 +135,27 @@ def update_time(steps: int, device: torch.device) -> None:
     for name, v in ms.items():
         print(f"  {name:32s} {v:8.1f} ms  (median of {steps})")
     fp32, bf16 = ms["batched ensemble (asymq), fp32"], ms["batched ensemble (asymq), bf16"]
-    print(f"  loop / batched fp32 = {ms['loop over N critics (reference)'] / fp32:.2f}; "
-          f"batched fp32 / bf16 = {fp32 / bf16:.2f}")
+    print(
+        f"  loop / batched fp32 = {ms['loop over N critics (reference)'] / fp32:.2f}; "
+        f"batched fp32 / bf16 = {fp32 / bf16:.2f}"
+    )
 
 
 def env_steps_per_second(overrides: list[str], steps: int, warmup: int, device: torch.device) -> tuple[float, float]:
     log_every = max(steps // 4, 1)
-    return trained_sps(["env=hopper", *overrides, f"total_steps={warmup + steps}", f"algo.learning_starts={warmup}",
-                        f"eval_every={warmup + steps}", "eval_episodes=1", f"device={device.type}"], warmup, log_every)
+    return trained_sps(
+        [
+            "env=hopper",
+            *overrides,
+            f"total_steps={warmup + steps}",
+            f"algo.learning_starts={warmup}",
+            f"eval_every={warmup + steps}",
+            "eval_episodes=1",
+            f"device={device.type}",
+        ],
+        warmup,
+        log_every,
+    )
 
 
 def main() -> None:
@@ -138,8 +166,11 @@ def main() -> None:
     torch.set_num_threads(1)
     device = resolve_device(args.device)
     update_time(args.steps, device)
-    runs = {"REDQ, fp32": (["algo=redq", "loss=mse"], 40), "REDQ, bf16": (["algo=redq", "loss=mse", "precision=bf16"], 40),
-            "SAC-S+SMSE, fp32": (["algo=sac_s", "loss=smse"], 2000)}
+    runs = {
+        "REDQ, fp32": (["algo=redq", "loss=mse"], 40),
+        "REDQ, bf16": (["algo=redq", "loss=mse", "precision=bf16"], 40),
+        "SAC-S+SMSE, fp32": (["algo=sac_s", "loss=smse"], 2000),
+    }
     print(f"Training on Hopper-v4, {device}, 1 thread, each run its own process:")
     for name, (overrides, steps) in runs.items():
         sps, rss = env_steps_per_second(overrides, steps, 1000, device)

@@ -10,6 +10,7 @@ them alike; each bar is the median over blocks, its whisker the spread over bloc
 ``fig10_update_time.csv`` and ``fig10_update_time.png`` (the CSV is also what
 ``python -m asymq.report ... --update-time CSV`` draws).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,9 +24,14 @@ from asymq.report.figures import fig_update_time
 from asymq.build import resolve_device
 from update_time import agent_for, random_buffer, time_updates
 
-METHODS = {"DDPG": ["algo=ddpg", "loss=mse"], "TD3": ["algo=td3", "loss=mse"], "SAC-D": ["algo=sac_d", "loss=mse"],
-           "SAC-S": ["algo=sac_s", "loss=mse"], "DDPG+SMSE": ["algo=ddpg", "loss=smse"],
-           "SAC-S+SMSE": ["algo=sac_s", "loss=smse"]}  # SMSE at Table 2's Ant temperatures (20, 5)
+METHODS = {
+    "DDPG": ["algo=ddpg", "loss=mse"],
+    "TD3": ["algo=td3", "loss=mse"],
+    "SAC-D": ["algo=sac_d", "loss=mse"],
+    "SAC-S": ["algo=sac_s", "loss=mse"],
+    "DDPG+SMSE": ["algo=ddpg", "loss=smse"],
+    "SAC-S+SMSE": ["algo=sac_s", "loss=smse"],
+}  # SMSE at Table 2's Ant temperatures (20, 5)
 
 
 def measure(updates: int, blocks: int, device: torch.device) -> pd.DataFrame:
@@ -38,9 +44,21 @@ def measure(updates: int, blocks: int, device: torch.device) -> pd.DataFrame:
     for b in range(blocks):
         for name, agent in agents.items():
             times[name].append(time_updates(agent, buffer, per_block, 50 + b * per_block) * 1e3)
-    return pd.DataFrame([{"method": n, "ms": statistics.median(t), "ms_low": min(t), "ms_high": max(t),
-                          "blocks": blocks, "updates_per_block": per_block, "device": device.type,
-                          "threads": torch.get_num_threads()} for n, t in times.items()])
+    return pd.DataFrame(
+        [
+            {
+                "method": n,
+                "ms": statistics.median(t),
+                "ms_low": min(t),
+                "ms_high": max(t),
+                "blocks": blocks,
+                "updates_per_block": per_block,
+                "device": device.type,
+                "threads": torch.get_num_threads(),
+            }
+            for n, t in times.items()
+        ]
+    )
 
 
 def main() -> None:
@@ -57,12 +75,16 @@ def main() -> None:
     table.to_csv(args.out / "fig10_update_time.csv", index=False)
     fig_update_time(table, args.out / "fig10_update_time.png")
     ms = table.set_index("method").ms
-    print(f"Update time per training step, Ant-v4 sizes, batch 256, {device}, 1 thread "
-          f"(median of {args.blocks} blocks of {args.updates // args.blocks}):")
+    print(
+        f"Update time per training step, Ant-v4 sizes, batch 256, {device}, 1 thread "
+        f"(median of {args.blocks} blocks of {args.updates // args.blocks}):"
+    )
     for r in table.itertuples():
         print(f"  {r.method:11s} {r.ms:7.3f} ms  (blocks {r.ms_low:.3f}–{r.ms_high:.3f})")
-    print(f"  SMSE adds {ms['DDPG+SMSE'] - ms['DDPG']:+.3f} ms to DDPG ({ms['DDPG+SMSE'] / ms['DDPG']:.3f}×), "
-          f"{ms['SAC-S+SMSE'] - ms['SAC-S']:+.3f} ms to SAC-S ({ms['SAC-S+SMSE'] / ms['SAC-S']:.3f}×)")
+    print(
+        f"  SMSE adds {ms['DDPG+SMSE'] - ms['DDPG']:+.3f} ms to DDPG ({ms['DDPG+SMSE'] / ms['DDPG']:.3f}×), "
+        f"{ms['SAC-S+SMSE'] - ms['SAC-S']:+.3f} ms to SAC-S ({ms['SAC-S+SMSE'] / ms['SAC-S']:.3f}×)"
+    )
     print(f"wrote {args.out}/fig10_update_time.csv and fig10_update_time.png")
 
 

@@ -7,6 +7,7 @@ failed seeds) and counts how often Welch's t interval and the percentile bootstr
 replicates, on the first 4,000 pairs) hold the true difference. The results page's verdicts use
 Welch (asymq/report/stats.py; docs/design.md#verdict-statistics quotes this table).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,17 +29,20 @@ def main() -> None:
 
     def mix(p_fail, good, failed, sd):
         fail = rng.random((n, k)) < p_fail
-        return np.where(fail, rng.normal(failed, sd, (n, k)), rng.normal(good, sd, (n, k))), \
-            (1 - p_fail) * good + p_fail * failed
+        return np.where(fail, rng.normal(failed, sd, (n, k)), rng.normal(good, sd, (n, k))), (
+            1 - p_fail
+        ) * good + p_fail * failed
 
-    cases = [("normal, unequal spreads", normal(1900, 800), normal(3500, 300)),
-             ("normal, no difference", normal(0, 1), normal(0, 1)),
-             ("30% failed seeds in both arms", mix(0.3, 3000, 800, 200), mix(0.3, 3500, 800, 200)),
-             ("10% failed seeds in both arms", mix(0.1, 3300, 800, 300), mix(0.1, 3300, 800, 300)),
-             ("50% failed seeds in both arms", mix(0.5, 3300, 800, 300), mix(0.5, 3300, 800, 300)),
-             ("40% against 10% failed seeds", mix(0.4, 3300, 800, 200), mix(0.1, 3500, 800, 200)),
-             ("30% failed seeds against none", mix(0.3, 3300, 800, 300), normal(3300, 300)),
-             ("10% failed seeds against none", mix(0.1, 3300, 800, 100), normal(3400, 300))]
+    cases = [
+        ("normal, unequal spreads", normal(1900, 800), normal(3500, 300)),
+        ("normal, no difference", normal(0, 1), normal(0, 1)),
+        ("30% failed seeds in both arms", mix(0.3, 3000, 800, 200), mix(0.3, 3500, 800, 200)),
+        ("10% failed seeds in both arms", mix(0.1, 3300, 800, 300), mix(0.1, 3300, 800, 300)),
+        ("50% failed seeds in both arms", mix(0.5, 3300, 800, 300), mix(0.5, 3300, 800, 300)),
+        ("40% against 10% failed seeds", mix(0.4, 3300, 800, 200), mix(0.1, 3500, 800, 200)),
+        ("30% failed seeds against none", mix(0.3, 3300, 800, 300), normal(3300, 300)),
+        ("10% failed seeds against none", mix(0.1, 3300, 800, 100), normal(3400, 300)),
+    ]
     boot_n = min(n, 4000)
     print(f"| arms ({k} seeds each) | Welch 95% ({n} pairs) | percentile bootstrap 95% ({boot_n} pairs) |")
     print("|---|---|---|")

@@ -15,6 +15,7 @@ mean. It writes
 the learning curves through ``python -m asymq.report`` and copies every run's small files
 (config, train/eval CSVs, summary) into ``--out``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,9 +31,23 @@ LAST = 20_000  # "mean of the last 20k steps": the evaluations after total_steps
 
 def sweep_command(args: argparse.Namespace) -> list[str]:
     seeds = ",".join(str(s) for s in range(1, args.seeds + 1))
-    return [sys.executable, "-m", "asymq", "-m", "algo=ddpg", "loss=smse", "loss.T=3", f"env={args.env}",
-            f"seed={seeds}", "precision=fp32,bf16", f"total_steps={args.steps}", "checkpoint_every=50000",
-            "launcher=packed", f"hydra.sweep.dir={args.dir}", *args.overrides]
+    return [
+        sys.executable,
+        "-m",
+        "asymq",
+        "-m",
+        "algo=ddpg",
+        "loss=smse",
+        "loss.T=3",
+        f"env={args.env}",
+        f"seed={seeds}",
+        "precision=fp32,bf16",
+        f"total_steps={args.steps}",
+        "checkpoint_every=50000",
+        "launcher=packed",
+        f"hydra.sweep.dir={args.dir}",
+        *args.overrides,
+    ]
 
 
 def analyse(sweep: Path, out: Path) -> str:
@@ -46,10 +61,19 @@ def analyse(sweep: Path, out: Path) -> str:
         tr = runs.trains[runs.trains.run == r.run]
         precision = "bf16" if "precision=bf16" in r.run_dir else "fp32"
         total = int(r.total_steps)
-        rows.append({"precision": precision, "seed": r.seed, "status": r.status, "step": r.step,
-                     "final": r.final_return, "last20k": ev[ev.step > total - LAST].return_mean.mean(),
-                     "q_mean": tr[tr.step > total - LAST].q_mean.mean(), "ebr": tr[tr.step > total - LAST].ebr.mean(),
-                     "critic_loss": tr[tr.step > total - LAST].critic_loss.mean()})
+        rows.append(
+            {
+                "precision": precision,
+                "seed": r.seed,
+                "status": r.status,
+                "step": r.step,
+                "final": r.final_return,
+                "last20k": ev[ev.step > total - LAST].return_mean.mean(),
+                "q_mean": tr[tr.step > total - LAST].q_mean.mean(),
+                "ebr": tr[tr.step > total - LAST].ebr.mean(),
+                "critic_loss": tr[tr.step > total - LAST].critic_loss.mean(),
+            }
+        )
     df = pd.DataFrame(rows).sort_values(["precision", "seed"])
     lines = [f"Learning parity, {sweep}: DDPG+SMSE T=3, {df.seed.nunique()} seeds per precision"]
     lines.append(df.to_string(index=False, float_format=lambda v: f"{v:.1f}" if abs(v) >= 10 else f"{v:.3f}"))
@@ -59,25 +83,44 @@ def analyse(sweep: Path, out: Path) -> str:
         lines.append("not enough finished runs per precision for the comparison yet")
         return "\n".join(lines)
     lines.append("")
-    lines.append(f"| metric | fp32 | bf16 | bf16 − fp32, Welch 95% | 90% interval | within ±{EQUIVALENCE_MARGIN:.0%} of fp32 |")
+    lines.append(
+        f"| metric | fp32 | bf16 | bf16 − fp32, Welch 95% | 90% interval | within ±{EQUIVALENCE_MARGIN:.0%} of fp32 |"
+    )
     lines.append("|---|---|---|---|---|---|")
     verdicts = []
     for col, name in (("final", "final return"), ("last20k", f"mean return, last {LAST // 1000}k steps")):
         a, b = arms["fp32"][col].to_numpy(float), arms["bf16"][col].to_numpy(float)
         e = equivalence(a, b, EQUIVALENCE_MARGIN * abs(a.mean()))
         verdicts.append(e.equivalent)
-        lines.append(f"| {name} | {a.mean():.0f} ± {a.std(ddof=1):.0f} | {b.mean():.0f} ± {b.std(ddof=1):.0f} | "
-                     f"{e.at95.diff:+.0f} [{e.at95.lo:+.0f}, {e.at95.hi:+.0f}] | [{e.at90.lo:+.0f}, {e.at90.hi:+.0f}] | "
-                     f"{'yes' if e.equivalent else 'no'} |")
+        lines.append(
+            f"| {name} | {a.mean():.0f} ± {a.std(ddof=1):.0f} | {b.mean():.0f} ± {b.std(ddof=1):.0f} | "
+            f"{e.at95.diff:+.0f} [{e.at95.lo:+.0f}, {e.at95.hi:+.0f}] | [{e.at90.lo:+.0f}, {e.at90.hi:+.0f}] | "
+            f"{'yes' if e.equivalent else 'no'} |"
+        )
     for col in ("q_mean", "ebr", "critic_loss"):
         a, b = arms["fp32"][col], arms["bf16"][col]
-        lines.append(f"| {col} (last {LAST // 1000}k steps) | {a.mean():.3g} ± {a.std(ddof=1):.2g} | "
-                     f"{b.mean():.3g} ± {b.std(ddof=1):.2g} | | | |")
+        lines.append(
+            f"| {col} (last {LAST // 1000}k steps) | {a.mean():.3g} ± {a.std(ddof=1):.2g} | "
+            f"{b.mean():.3g} ± {b.std(ddof=1):.2g} | | | |"
+        )
     failed = df[df.status != "finished"]
     lines.append("")
-    lines.append(f"runs not finished: {len(failed)}" + (f" ({', '.join(failed.precision + ' seed ' + failed.seed.astype(str) + ': ' + failed.status)})" if len(failed) else ""))
-    lines.append("verdict: " + ("bf16 learns as fp32 by the parity rule (equivalent within the margin)"
-                                if all(verdicts) else "bf16 does NOT pass the parity rule; see the rows above"))
+    lines.append(
+        f"runs not finished: {len(failed)}"
+        + (
+            f" ({', '.join(failed.precision + ' seed ' + failed.seed.astype(str) + ': ' + failed.status)})"
+            if len(failed)
+            else ""
+        )
+    )
+    lines.append(
+        "verdict: "
+        + (
+            "bf16 learns as fp32 by the parity rule (equivalent within the margin)"
+            if all(verdicts)
+            else "bf16 does NOT pass the parity rule; see the rows above"
+        )
+    )
     text = "\n".join(lines)
     out.mkdir(parents=True, exist_ok=True)
     for d in sorted(p.parent.parent for p in sweep.glob("*/.hydra/config.yaml")):

@@ -23,6 +23,7 @@ per-op cost inflates that wall time; read the shares.)
 Part 3 (``--floors``, alone) times the big pieces in isolation: the hidden layers' matrix
 products in fp32 and bf16 and one elementwise pass over an activation, the floors of part 1.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,6 +60,7 @@ class PhaseTimer:
                 self.total[label] += dt - children
                 if self.stack:
                     self.stack[-1][0] += dt
+
         return timed
 
 
@@ -67,11 +69,14 @@ def build(overrides: list[str], members: int, tmp: Path):
 
     from asymq.config import compose
     from asymq.build import build_loss, make_agent, make_buffer, member_info, resolve_device
+
     try:
         from asymq.build import set_numerics
     except ImportError:  # asymq before precision=: threads only (PYTHONPATH=<old checkout> for a "before")
+
         def set_numerics(cfg, device):
             torch.set_num_threads(int(cfg.threads))
+
     from asymq import envs
     from asymq.recorder import Recorder
     from asymq.trainer import Trainer
@@ -87,8 +92,18 @@ def build(overrides: list[str], members: int, tmp: Path):
     dirs = [tmp / f"m{e}" for e in range(members)]
     for d in dirs:
         d.mkdir(parents=True)
-    recorders = [Recorder(d, member_info(c, device, members), agent.extra_metrics, 0, {"mode": "disabled"}, "",
-                          OmegaConf.to_container(c, resolve=True)) for c, d in zip(cfgs, dirs)]
+    recorders = [
+        Recorder(
+            d,
+            member_info(c, device, members),
+            agent.extra_metrics,
+            0,
+            {"mode": "disabled"},
+            "",
+            OmegaConf.to_container(c, resolve=True),
+        )
+        for c, d in zip(cfgs, dirs)
+    ]
     return Trainer(cfg, agent, buffer, recorders, dirs, seeds)
 
 
@@ -170,8 +185,12 @@ def update_profile(trainer, iters: int) -> dict[str, float]:
             matmul += ms
         elif evt.key.startswith("aten::") or evt.key.startswith("Optimizer"):
             other += ms
-    return {"update (profiled wall)": wall, "matrix products": matmul, "other ATen ops": other,
-            "outside ATen (Python, autograd glue, profiler)": max(wall - matmul - other, 0.0)}
+    return {
+        "update (profiled wall)": wall,
+        "matrix products": matmul,
+        "other ATen ops": other,
+        "outside ATen (Python, autograd glue, profiler)": max(wall - matmul - other, 0.0),
+    }
 
 
 def floors(members: int) -> None:
@@ -179,6 +198,7 @@ def floors(members: int) -> None:
     256×256 by 256×256 products of the hidden layers in fp32 and bf16 (torch's bf16 kernel, and
     nets.BF16_AS_FP32's fp32 product of bf16 operands), and one elementwise pass
     (ReLU, a dtype cast) over an [E, 256, 256] activation."""
+
     def us(fn, n: int = 200) -> float:
         for _ in range(20):
             fn()
@@ -190,13 +210,17 @@ def floors(members: int) -> None:
     x, w = torch.randn(members, 256, 256), torch.randn(members, 256, 256)
     xb, wb = x.bfloat16(), w.bfloat16()
     print(f"Floors at E={members} (µs per call, one thread):")
-    print(f"  hidden-layer product [E,256,256] @ [E,256,256]: fp32 {us(lambda: torch.bmm(x, w)):.0f}, "
-          f"bf16 {us(lambda: torch.bmm(xb, wb), n=200 if native_bf16() is not False else 5):.0f}, "
-          f"bf16 operands as fp32 with the result rounded to bf16 (what a bf16 layer does on a CPU without "
-          f"bf16 instructions) {us(lambda: torch.bmm(xb.float(), wb.float()).bfloat16()):.0f}")
-    print(f"  one pass over an [E,256,256] activation: ReLU fp32 {us(lambda: torch.relu(x)):.0f}, "
-          f"ReLU bf16 {us(lambda: torch.relu(xb)):.0f}, cast fp32→bf16 {us(lambda: x.bfloat16()):.0f}, "
-          f"bf16→fp32 {us(lambda: xb.float()):.0f}")
+    print(
+        f"  hidden-layer product [E,256,256] @ [E,256,256]: fp32 {us(lambda: torch.bmm(x, w)):.0f}, "
+        f"bf16 {us(lambda: torch.bmm(xb, wb), n=200 if native_bf16() is not False else 5):.0f}, "
+        f"bf16 operands as fp32 with the result rounded to bf16 (what a bf16 layer does on a CPU without "
+        f"bf16 instructions) {us(lambda: torch.bmm(xb.float(), wb.float()).bfloat16()):.0f}"
+    )
+    print(
+        f"  one pass over an [E,256,256] activation: ReLU fp32 {us(lambda: torch.relu(x)):.0f}, "
+        f"ReLU bf16 {us(lambda: torch.relu(xb)):.0f}, cast fp32→bf16 {us(lambda: x.bfloat16()):.0f}, "
+        f"bf16→fp32 {us(lambda: xb.float()):.0f}"
+    )
 
 
 def main() -> None:
@@ -207,8 +231,11 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before training")
     parser.add_argument("--iters", type=int, default=200, help="updates under torch.profiler")
     parser.add_argument("--floors", action="store_true", help="only part 3: matmul and elementwise costs alone")
-    parser.add_argument("--flush-denormal", action="store_true",
-                        help="flush denormals first (what asymq's runs now do; for profiling an older checkout)")
+    parser.add_argument(
+        "--flush-denormal",
+        action="store_true",
+        help="flush denormals first (what asymq's runs now do; for profiling an older checkout)",
+    )
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     if args.flush_denormal:
@@ -221,24 +248,35 @@ def main() -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     groups = {o.split("=")[0] for o in args.overrides}
     defaults = [f"{g}={v}" for g, v in (("algo", "ddpg"), ("loss", "smse"), ("env", "hopper")) if g not in groups]
-    overrides = [*defaults, *([f"precision={args.precision}"] if args.precision != "fp32" else []),
-                 "device=cpu", "threads=1",
-                 f"total_steps={args.warmup + args.steps}", f"algo.learning_starts={args.warmup}",
-                 f"eval_every={args.warmup + args.steps}", "eval_episodes=1", "checkpoint_every=100000000",
-                 *args.overrides]
+    overrides = [
+        *defaults,
+        *([f"precision={args.precision}"] if args.precision != "fp32" else []),
+        "device=cpu",
+        "threads=1",
+        f"total_steps={args.warmup + args.steps}",
+        f"algo.learning_starts={args.warmup}",
+        f"eval_every={args.warmup + args.steps}",
+        "eval_episodes=1",
+        "checkpoint_every=100000000",
+        *args.overrides,
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         trainer = build(overrides, args.members, Path(tmp))
         phases = phase_breakdown(trainer, args.steps, args.warmup)
         prof = update_profile(trainer, args.iters)  # on the buffer the run filled
     precision = next((o.split("=", 1)[1] for o in reversed(overrides) if o.startswith("precision=")), "fp32")
-    print(f"One training step, {' '.join([*defaults, *args.overrides])}, E={args.members}, "
-          f"{precision}, cpu, 1 thread ({args.steps} trained steps after {args.warmup} random)")
+    print(
+        f"One training step, {' '.join([*defaults, *args.overrides])}, E={args.members}, "
+        f"{precision}, cpu, 1 thread ({args.steps} trained steps after {args.warmup} random)"
+    )
     print(f"  {'phase':48s} {'ms/env step':>11s} {'share':>6s}")
     for k in ("env", "act", "buffer", "target", "critic", "actor", "adam", "polyak", "log", "loop"):
         v = phases.get(k, 0.0)
         print(f"  {k:48s} {v:11.3f} {v / phases['total']:6.1%}")
-    print(f"  {'total':48s} {phases['total']:11.3f}   ({1e3 / phases['total']:.0f} env steps/s, "
-          f"{args.members * 1e3 / phases['total']:.0f} member-steps/s)")
+    print(
+        f"  {'total':48s} {phases['total']:11.3f}   ({1e3 / phases['total']:.0f} env steps/s, "
+        f"{args.members * 1e3 / phases['total']:.0f} member-steps/s)"
+    )
     print(f"agent.update alone (critic + actor + Polyak), torch.profiler, mean of {args.iters}:")
     for k, v in prof.items():
         print(f"  {k:48s} {v:11.3f} ms")

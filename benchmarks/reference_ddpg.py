@@ -7,6 +7,7 @@ targets every 2nd step, exploration noise N(0, 0.1), SMSE with T = 3 and the cli
 paper's Fig 7), a numpy replay buffer with a separate next-observation array. Threads are the
 caller's choice (CleanRL leaves torch's default).
 """
+
 from __future__ import annotations
 
 import copy

@@ -10,6 +10,7 @@ trainer and reports env steps/s after the warm-up (one member, one thread, CPU u
 there), beside the plain CleanRL-style single-file DDPG+SMSE of benchmarks/reference_ddpg.py
 (numpy buffer, nn.Linear, Adam; SMSE as the paper's Fig 7) run the same way in the same process.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,8 +36,9 @@ from asymq.train import train
 from reference_ddpg import cleanrl_style_sps
 
 
-def random_buffer(overrides: list[str], n: int, device: torch.device,
-                  members: int = 1) -> tuple[ReplayBuffer, envs.EnvSpec]:
+def random_buffer(
+    overrides: list[str], n: int, device: torch.device, members: int = 1
+) -> tuple[ReplayBuffer, envs.EnvSpec]:
     """A run's (or a population's) replay buffer holding ``n`` transitions per member of uniformly
     random actions, and the spec."""
     cfg = compose(overrides)
@@ -70,9 +72,12 @@ def trained_sps(overrides: list[str], warmup: int, log_every: int) -> tuple[floa
     intervals after ``warmup`` + one interval, and the process's peak RSS in MB."""
     with tempfile.TemporaryDirectory() as tmp:
         with open(Path(tmp) / "log", "w") as log:
-            proc = subprocess.Popen([sys.executable, "-m", "asymq", f"hydra.run.dir={tmp}/run", *overrides,
-                                     f"log_every={log_every}"], stdout=log, stderr=log,
-                                    env={**os.environ, "WANDB_MODE": "disabled"})
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "asymq", f"hydra.run.dir={tmp}/run", *overrides, f"log_every={log_every}"],
+                stdout=log,
+                stderr=log,
+                env={**os.environ, "WANDB_MODE": "disabled"},
+            )
             _, status, usage = os.wait4(proc.pid, 0)
             proc.returncode = os.waitstatus_to_exitcode(status)
         if proc.returncode:
@@ -114,16 +119,28 @@ def update_time(updates: int, device: torch.device) -> None:
 def end_to_end(steps: int, device: torch.device) -> float:
     warmup = 1000
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = compose(["algo=ddpg", "loss=smse", "env=hopper", f"total_steps={warmup + steps}",
-                       f"algo.learning_starts={warmup}", f"eval_every={warmup + steps}", "eval_episodes=1",
-                       "log_every=500", f"device={device.type}"])
+        cfg = compose(
+            [
+                "algo=ddpg",
+                "loss=smse",
+                "env=hopper",
+                f"total_steps={warmup + steps}",
+                f"algo.learning_starts={warmup}",
+                f"eval_every={warmup + steps}",
+                "eval_episodes=1",
+                "log_every=500",
+                f"device={device.type}",
+            ]
+        )
         t0 = time.perf_counter()
         train(population([cfg], [Path(tmp) / "run"]))
         wall = time.perf_counter() - t0
         df = pd.read_csv(Path(tmp) / "run" / "train.csv")
     trained = df[df.step > warmup + 500]  # intervals wholly after the warm-up
-    print(f"End-to-end DDPG+SMSE on Hopper-v4, {device}: {trained.sps.mean():.0f} env steps/s after "
-          f"{warmup} warm-up steps (mean over {len(trained)} intervals of 500; whole run {wall:.0f} s)")
+    print(
+        f"End-to-end DDPG+SMSE on Hopper-v4, {device}: {trained.sps.mean():.0f} env steps/s after "
+        f"{warmup} warm-up steps (mean over {len(trained)} intervals of 500; whole run {wall:.0f} s)"
+    )
     return float(trained.sps.mean())
 
 
@@ -139,8 +156,10 @@ def main() -> None:
     ours = end_to_end(args.steps, device)
     if device.type == "cpu":
         ref = cleanrl_style_sps(args.steps)
-        print(f"CleanRL-style single-file DDPG+SMSE, same settings: {ref:.0f} env steps/s "
-              f"(asymq / reference = {ours / ref:.2f})")
+        print(
+            f"CleanRL-style single-file DDPG+SMSE, same settings: {ref:.0f} env steps/s "
+            f"(asymq / reference = {ours / ref:.2f})"
+        )
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ policy loss (``policy_loss``); the loss object only sees ``td = y - Q``. All ten
 member axis E first; losses are summed over members, so one Adam over the stacked parameters
 equals E separate Adams (Adam is elementwise).
 """
+
 from __future__ import annotations
 
 import copy
@@ -63,16 +64,29 @@ class Agent(nn.Module):
     target modules), set ``self.optims`` and implement ``act``, ``td_target`` and ``policy_loss``.
     """
 
-    discrete = False                  # which action spaces the class fits (checked before building)
-    has_actor = True                  # DQN: the policy is greedy in Q, there is no actor step
-    targets_follow = "actor"          # when update_targets runs: "actor" (DDPG/TD3: with each policy update)
-                                      # or "critic" (SAC: Polyak after every critic update; DQN: its copy schedule)
-    actor_steps_per_update = 1        # SAC: policy_frequency actor steps each time (CleanRL)
+    discrete = False  # which action spaces the class fits (checked before building)
+    has_actor = True  # DQN: the policy is greedy in Q, there is no actor step
+    targets_follow = "actor"  # when update_targets runs: "actor" (DDPG/TD3: with each policy update)
+    # or "critic" (SAC: Polyak after every critic update; DQN: its copy schedule)
+    actor_steps_per_update = 1  # SAC: policy_frequency actor steps each time (CleanRL)
     extra_metrics: tuple[str, ...] = ()  # train.csv columns beyond the common ones
 
-    def __init__(self, *, spec: EnvSpec, loss: CriticLoss, seeds: list[int], device: torch.device,
-                 num_critics: int, target: str, policy_frequency: int, gamma: float, tau: float, lr: float,
-                 hidden: list[int], n_step: int) -> None:
+    def __init__(
+        self,
+        *,
+        spec: EnvSpec,
+        loss: CriticLoss,
+        seeds: list[int],
+        device: torch.device,
+        num_critics: int,
+        target: str,
+        policy_frequency: int,
+        gamma: float,
+        tau: float,
+        lr: float,
+        hidden: list[int],
+        n_step: int,
+    ) -> None:
         super().__init__()
         self.members, self.device = len(seeds), device
         self.num_critics, self.target_mode, self.policy_frequency = num_critics, target, policy_frequency
@@ -95,28 +109,51 @@ class Agent(nn.Module):
         self.targets: list[tuple[nn.Module, nn.Module]] = []
 
     @classmethod
-    def check(cls, *, num_critics: int, target: str, policy_frequency: int, batch_size: int, gamma: float,
-              tau: float, lr: float, utd: float, learning_starts: int, buffer_size: int, n_step: int,
-              hidden: list[int], **rest: object) -> None:
+    def check(
+        cls,
+        *,
+        num_critics: int,
+        target: str,
+        policy_frequency: int,
+        batch_size: int,
+        gamma: float,
+        tau: float,
+        lr: float,
+        utd: float,
+        learning_starts: int,
+        buffer_size: int,
+        n_step: int,
+        hidden: list[int],
+        **rest: object,
+    ) -> None:
         """Raise ValueError with one sentence naming the fix for invalid hyperparameters."""
-        if not (isinstance(hidden, list) and all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden)):
-            raise ValueError(f"algo.hidden must list layer widths, each a whole number >= 1 (got {hidden}); "
-                             f"e.g. algo.hidden=[256,256].")
+        if not (
+            isinstance(hidden, list) and all(isinstance(h, int) and not isinstance(h, bool) and h >= 1 for h in hidden)
+        ):
+            raise ValueError(
+                f"algo.hidden must list layer widths, each a whole number >= 1 (got {hidden}); "
+                f"e.g. algo.hidden=[256,256]."
+            )
         if not hidden and rest.get("torso", "mlp") == "mlp":  # a conv torso (MinAtar, Atari) may feed the head directly
-            raise ValueError("algo.hidden=[] leaves the networks linear (an MLP without a hidden layer); give one or "
-                             "more layer widths, e.g. algo.hidden=[256,256].")
+            raise ValueError(
+                "algo.hidden=[] leaves the networks linear (an MLP without a hidden layer); give one or "
+                "more layer widths, e.g. algo.hidden=[256,256]."
+            )
         if not num_critics >= 1:
             raise ValueError(f"algo.num_critics must be >= 1 (got {num_critics}).")
         if target not in cls.valid_targets():
             raise ValueError(f"algo.target must be one of {', '.join(cls.valid_targets())} (got {target}).")
-        for key, value in dict(policy_frequency=policy_frequency, batch_size=batch_size, buffer_size=buffer_size,
-                               n_step=n_step).items():
+        for key, value in dict(
+            policy_frequency=policy_frequency, batch_size=batch_size, buffer_size=buffer_size, n_step=n_step
+        ).items():
             if not (isinstance(value, int) and value >= 1):
                 raise ValueError(f"algo.{key} must be a whole number >= 1 (got {value}).")
         if not (isinstance(learning_starts, int) and learning_starts >= 0):
             raise ValueError(f"algo.learning_starts must be a whole number >= 0 (got {learning_starts}).")
         if not 0 <= gamma <= 1 or not 0 < tau <= 1 or not lr > 0:
-            raise ValueError(f"need 0 <= algo.gamma <= 1, 0 < algo.tau <= 1 and algo.lr > 0 (got {gamma}, {tau}, {lr}).")
+            raise ValueError(
+                f"need 0 <= algo.gamma <= 1, 0 < algo.tau <= 1 and algo.lr > 0 (got {gamma}, {tau}, {lr})."
+            )
         if not utd > 0:
             raise ValueError(f"algo.utd (critic updates per env step) must be > 0 (got {utd}).")
 
@@ -139,7 +176,7 @@ class Agent(nn.Module):
 
     # --- the policy and values the critic estimates (the estimation-bias measurement) -----------
     stochastic_policy = False  # SAC: Q^π is the soft value of a sampled policy
-    eval_epsilon = 0.0         # DQN: ε of its evaluation policy (on-trajectory bias plays with it)
+    eval_epsilon = 0.0  # DQN: ε of its evaluation policy (on-trajectory bias plays with it)
 
     def greedy(self, obs: Tensor) -> Tensor:
         """The deterministic action [E, n, *act] (no noise, no random stream touched)."""
@@ -179,8 +216,13 @@ class Agent(nn.Module):
         """Whether the policy learns at ``step`` (every policy_frequency env steps; never for DQN)."""
         return self.has_actor and step % self.policy_frequency == 0
 
-    def update(self, sample: Callable[[], Batch], step: int, n_updates: int,
-               around: Callable[[str], ContextManager] = lambda part: nullcontext()) -> dict[str, Tensor]:
+    def update(
+        self,
+        sample: Callable[[], Batch],
+        step: int,
+        n_updates: int,
+        around: Callable[[str], ContextManager] = lambda part: nullcontext(),
+    ) -> dict[str, Tensor]:
         """``n_updates`` critic updates on fresh batches, then the policy if ``step`` is due. Each
         part runs inside ``around("critic")`` / ``around("policy")``: the FLOP counter's hook
         (components.FlopCount), so it counts this very order of calls."""
@@ -191,7 +233,9 @@ class Agent(nn.Module):
                 metrics.update(self.update_actor(batch.obs))
         return metrics
 
-    def update_critic(self, sample: Callable[[], Batch], step: int, n_updates: int) -> tuple[dict[str, Tensor], Batch | None]:
+    def update_critic(
+        self, sample: Callable[[], Batch], step: int, n_updates: int
+    ) -> tuple[dict[str, Tensor], Batch | None]:
         """``n_updates`` critic steps, each on a fresh batch: their last metrics, and the last batch
         (the policy learns on its observations)."""
         metrics: dict[str, Tensor] = {}
@@ -248,8 +292,11 @@ class Agent(nn.Module):
         """Member e's whole agent state, [1, ...] tensors in its lone run's layout: networks,
         targets, optimizers, random streams, and its own loss's state (SMSE*'s T) apart, since
         members of one population may use different losses."""
-        state = {"model": self.network_state(), "optims": {k: o.state_dict() for k, o in self.optims.items()},
-                 "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()}}
+        state = {
+            "model": self.network_state(),
+            "optims": {k: o.state_dict() for k, o in self.optims.items()},
+            "gens": {k: seeding.get_states(g) for k, g in self.gen_streams.items()},
+        }
         return {**member_slice(state, e), "loss": self.loss.member_state(e)}
 
     def load_member_checkpoints(self, states: list[dict]) -> None:

@@ -4,6 +4,7 @@ The configs make the algorithm: DDPG has one critic and no target smoothing; TD3
 critics, a min target, target-policy smoothing and a delayed actor. The actor follows critic 1
 (TD3's choice); actor and targets update every ``policy_frequency`` env steps.
 """
+
 from __future__ import annotations
 
 import torch

@@ -5,6 +5,7 @@ One knob makes the difference, ``target``: ``max`` takes the target net's max ov
 policy acts ε-greedily with a linear ε schedule; the target net is copied every ``target_every``
 gradient steps (τ = 1: a hard copy). With n-step batches the target is R + γ^k·Q(s_{t+k}).
 """
+
 from __future__ import annotations
 
 import torch
@@ -32,16 +33,30 @@ class DQNAgent(Agent):
     has_actor = False
     targets_follow = "critic"  # update_targets after every gradient step: it counts them and copies on schedule
 
-    def __init__(self, *, torso: str, optimizer: str, rmsprop_alpha: float, rmsprop_eps: float, target_every: int,
-                 eps_start: float, eps_end: float, eps_decay_steps: int, eps_decay_begin: int, eval_epsilon: float,
-                 obs_scale: float, **common: object) -> None:
+    def __init__(
+        self,
+        *,
+        torso: str,
+        optimizer: str,
+        rmsprop_alpha: float,
+        rmsprop_eps: float,
+        target_every: int,
+        eps_start: float,
+        eps_end: float,
+        eps_decay_steps: int,
+        eps_decay_begin: int,
+        eval_epsilon: float,
+        obs_scale: float,
+        **common: object,
+    ) -> None:
         spec = common["spec"]
         super().__init__(**common)
         self.n_actions = spec.n_actions
         self.eval_epsilon = eval_epsilon
         self.eps = (eps_start, eps_end, eps_decay_steps, eps_decay_begin)
-        self.critic = QNetwork(self.members, spec.obs_shape, spec.n_actions, torso, self.hidden, self.init_gens,
-                                obs_scale)
+        self.critic = QNetwork(
+            self.members, spec.obs_shape, spec.n_actions, torso, self.hidden, self.init_gens, obs_scale
+        )
         self.register_buffer("updates", torch.zeros(self.members, dtype=torch.long))  # gradient steps, checkpointed
         self.target_copy = Every(target_every)  # the target net is a hard copy every target_every gradient steps
         self.to(self.device)
@@ -50,27 +65,46 @@ class DQNAgent(Agent):
         self.eval_gens = seeding.generators(common["seeds"], "eval_act", self.device)
         self.gen_streams["eval_act"] = self.eval_gens
         params = self.critic.parameters()
-        self.optims = {"critic": self.adam(params) if optimizer == "adam" else LeanRMSprop(
-            params, lr=self.lr, alpha=rmsprop_alpha, eps=rmsprop_eps)}
+        self.optims = {
+            "critic": self.adam(params)
+            if optimizer == "adam"
+            else LeanRMSprop(params, lr=self.lr, alpha=rmsprop_alpha, eps=rmsprop_eps)
+        }
 
     @classmethod
     def valid_targets(cls) -> tuple[str, ...]:
         return ("max", "double")
 
     @classmethod
-    def check(cls, *, optimizer: str, target_every: int, eps_start: float, eps_end: float, eps_decay_steps: int,
-              eval_epsilon: float, torso: str, **rest: object) -> None:
+    def check(
+        cls,
+        *,
+        optimizer: str,
+        target_every: int,
+        eps_start: float,
+        eps_end: float,
+        eps_decay_steps: int,
+        eval_epsilon: float,
+        torso: str,
+        **rest: object,
+    ) -> None:
         super().check(torso=torso, **rest)  # the base's hidden check lets a conv torso feed the head directly
         if optimizer not in ("adam", "rmsprop"):
-            raise ValueError(f"algo.optimizer must be adam or rmsprop (centered, the MinAtar paper's) (got {optimizer}).")
+            raise ValueError(
+                f"algo.optimizer must be adam or rmsprop (centered, the MinAtar paper's) (got {optimizer})."
+            )
         if torso not in ("mlp", "minatar", "nature"):
             raise ValueError(f"algo.torso must be mlp, minatar or nature (got {torso}).")
         if not (isinstance(target_every, int) and target_every >= 1) or not eps_decay_steps >= 1:
-            raise ValueError(f"algo.target_every and algo.eps_decay_steps must be whole numbers >= 1 "
-                             f"(got {target_every}, {eps_decay_steps}).")
+            raise ValueError(
+                f"algo.target_every and algo.eps_decay_steps must be whole numbers >= 1 "
+                f"(got {target_every}, {eps_decay_steps})."
+            )
         if not all(0 <= e <= 1 for e in (eps_start, eps_end, eval_epsilon)):
-            raise ValueError(f"algo.eps_start, algo.eps_end and algo.eval_epsilon must lie in [0, 1] "
-                             f"(got {eps_start}, {eps_end}, {eval_epsilon}).")
+            raise ValueError(
+                f"algo.eps_start, algo.eps_end and algo.eval_epsilon must lie in [0, 1] "
+                f"(got {eps_start}, {eps_end}, {eval_epsilon})."
+            )
 
     def critic_forward_flops(self, batch_size: int) -> int:
         with torch.no_grad(), FlopCounterMode(display=False) as counter:
@@ -87,8 +121,9 @@ class DQNAgent(Agent):
         return end + (start - end) * min(max(1 - (step - begin) / steps, 0.0), 1.0)
 
     def random_action(self, n: int) -> Tensor:
-        return torch.stack([torch.randint(self.n_actions, (n,), generator=g, device=self.device)
-                            for g in self.explore_gens])
+        return torch.stack(
+            [torch.randint(self.n_actions, (n,), generator=g, device=self.device) for g in self.explore_gens]
+        )
 
     def greedy(self, obs: Tensor) -> Tensor:
         return self.critic(obs)[:, 0].argmax(-1)

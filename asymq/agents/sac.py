@@ -7,6 +7,7 @@ entropy temperature α toward ``target_entropy``. Targets are Polyak-averaged af
 update; every ``policy_frequency`` env steps the actor and α take ``policy_frequency`` steps
 (CleanRL's delayed-update compensation; REDQ: once per env step, after its G critic updates).
 """
+
 from __future__ import annotations
 
 import math
@@ -24,8 +25,9 @@ class SACAgent(Agent):
     targets_follow = "critic"
     extra_metrics = ("alpha", "entropy")
 
-    def __init__(self, *, actor_q: str, autotune: bool, alpha: float, target_entropy: float | str,
-                 num_min: int, **common: object) -> None:
+    def __init__(
+        self, *, actor_q: str, autotune: bool, alpha: float, target_entropy: float | str, num_min: int, **common: object
+    ) -> None:
         super().__init__(**common)
         self.actor_steps_per_update = self.policy_frequency
         self.actor_q, self.autotune, self.num_min = actor_q, autotune, num_min
@@ -33,7 +35,9 @@ class SACAgent(Agent):
         E, g = self.members, self.init_gens
         self.actor = GaussianActor(E, self.obs_dim, self.act_dim, self.hidden, self.act_scale, self.act_bias, g)
         self.critic = QEnsemble(E, self.num_critics, self.obs_dim, self.act_dim, self.hidden, g)
-        self.log_alpha = nn.Parameter(torch.full((E,), math.log(alpha) if not autotune else 0.0), requires_grad=autotune)
+        self.log_alpha = nn.Parameter(
+            torch.full((E,), math.log(alpha) if not autotune else 0.0), requires_grad=autotune
+        )
         self.to(self.device)
         self.critic_target = frozen_copy(self.critic)
         self.targets = [(self.critic, self.critic_target)]
@@ -46,8 +50,17 @@ class SACAgent(Agent):
         return (*TARGETS, "min_subset")
 
     @classmethod
-    def check(cls, *, actor_q: str, alpha: float, target_entropy: float | str, num_min: int, num_critics: int,
-              target: str, **rest: object) -> None:
+    def check(
+        cls,
+        *,
+        actor_q: str,
+        alpha: float,
+        target_entropy: float | str,
+        num_min: int,
+        num_critics: int,
+        target: str,
+        **rest: object,
+    ) -> None:
         super().check(num_critics=num_critics, target=target, **rest)
         if actor_q not in ("min", "mean"):
             raise ValueError(f"algo.actor_q must be min or mean (got {actor_q}).")
@@ -56,8 +69,10 @@ class SACAgent(Agent):
         if target_entropy != "auto" and not isinstance(target_entropy, (int, float)):
             raise ValueError(f"algo.target_entropy must be auto (-act_dim) or a number (got {target_entropy}).")
         if target == "min_subset" and not (isinstance(num_min, int) and 1 <= num_min <= num_critics):
-            raise ValueError(f"algo.num_min must be a whole number from 1 to algo.num_critics ({num_critics}) "
-                             f"for target=min_subset (got {num_min}).")
+            raise ValueError(
+                f"algo.num_min must be a whole number from 1 to algo.num_critics ({num_critics}) "
+                f"for target=min_subset (got {num_min})."
+            )
 
     def target_critics(self) -> int:
         return self.num_min if self.target_mode == "min_subset" else self.num_critics
@@ -86,8 +101,12 @@ class SACAgent(Agent):
     def draw_subsets(self) -> Tensor:
         """REDQ's target critics: M distinct indices out of N per member [E, M], each member from its
         own stream."""
-        return torch.stack([torch.randperm(self.num_critics, generator=g, device=self.device)[:self.num_min]
-                            for g in self.update_gens])
+        return torch.stack(
+            [
+                torch.randperm(self.num_critics, generator=g, device=self.device)[: self.num_min]
+                for g in self.update_gens
+            ]
+        )
 
     def td_target(self, batch: Batch) -> Tensor:
         subset = self.draw_subsets() if self.target_mode == "min_subset" else None

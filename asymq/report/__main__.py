@@ -1,4 +1,5 @@
 """``python -m asymq.report <sweep or run dirs...> [--out DIR]`` (see asymq.report.build)."""
+
 import sys
 
 from asymq.report.build import main

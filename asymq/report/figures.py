@@ -9,6 +9,7 @@ them, the family labels that the return-vs-T figure draws), so a figure that dra
 the methods keeps each method's colour. One kind of band: every band and error bar is ``BAND``,
 for every family, and each figure says so with the seeds behind it ("band: ±1 std over seeds (n=5)").
 """
+
 from __future__ import annotations
 
 import json
@@ -105,9 +106,9 @@ def _train_curves(runs: Runs, column: str) -> pd.DataFrame:
     if tr.empty or column not in tr:
         return pd.DataFrame()
     tr = tr[np.isfinite(tr[column])]
-    return tr.groupby(["env", "env_id", "group", "method", "family", "loss", "loss_T", "clip", "step"], as_index=False,
-                      dropna=False).agg(mean=(column, "mean"), std=(column, lambda x: x.std(ddof=1)),
-                                        n=(column, "size"))
+    return tr.groupby(
+        ["env", "env_id", "group", "method", "family", "loss", "loss_T", "clip", "step"], as_index=False, dropna=False
+    ).agg(mean=(column, "mean"), std=(column, lambda x: x.std(ddof=1)), n=(column, "size"))
 
 
 def _seeds(curves: pd.DataFrame) -> pd.Series:
@@ -115,12 +116,15 @@ def _seeds(curves: pd.DataFrame) -> pd.Series:
     return curves.groupby("method").n.max()
 
 
-def _per_env(curves: pd.DataFrame, out: Path, name: str, title: str, ylabel: str, styles: Styles,
-             **axes: str) -> list[Path]:
+def _per_env(
+    curves: pd.DataFrame, out: Path, name: str, title: str, ylabel: str, styles: Styles, **axes: str
+) -> list[Path]:
     """One figure per env of ``curves`` (env_id, method, step, mean, std, n): a line per method with a
     band of ``BAND``, saved as ``<name>_<env>.png``; ``title`` is formatted with the env_id."""
-    return [_lines(c, out / f"{name}_{_slug(env_id)}.png", title.format(env_id), ylabel, styles, **axes)
-            for env_id, c in curves.groupby("env_id")]
+    return [
+        _lines(c, out / f"{name}_{_slug(env_id)}.png", title.format(env_id), ylabel, styles, **axes)
+        for env_id, c in curves.groupby("env_id")
+    ]
 
 
 def _lines(curves: pd.DataFrame, path: Path, title: str, ylabel: str, styles: Styles, **axes: str) -> Path:
@@ -156,9 +160,16 @@ def fig_curves_per_algo(runs: Runs, out: Path) -> Result:
             continue
         seeds = c.groupby("method").n.transform("max")
         c = c.assign(label=c.method + " (" + seeds.astype(str) + np.where(seeds == 1, " seed)", " seeds)"))
-        written += [_lines(a, out / f"curves_{_slug(env_id)}_{_slug(algo)}.png",
-                           f"{env_id}, {algo}: evaluation return", "return", styles)
-                    for algo, a in c.groupby("algo")]
+        written += [
+            _lines(
+                a,
+                out / f"curves_{_slug(env_id)}_{_slug(algo)}.png",
+                f"{env_id}, {algo}: evaluation return",
+                "return",
+                styles,
+            )
+            for algo, a in c.groupby("algo")
+        ]
     return written, []
 
 
@@ -216,11 +227,19 @@ def bias_curves(runs: Runs) -> pd.DataFrame:
     b = b.merge(_bias_settings(runs), on="run")
     settings = b.groupby(["env_id", "group"]).agg(points=("cfg_points", _span), pairs=("cfg_pairs", _span))
     keys = ["env_id", "group", "method", "step"]
-    rows = [{**dict(zip(keys, k)), "bias": x.bias_mean.mean(), "seed_std": x.bias_mean.std(ddof=1),
-             "std": math.sqrt((x.bias_std ** 2).mean() + ((x.bias_mean - x.bias_mean.mean()) ** 2).mean()),
-             "normalised": x.normalised_bias.mean(), "normalised_std": x.normalised_bias.std(ddof=1),
-             "n": x.run.nunique(), **settings.loc[k[:2]].to_dict()}
-            for k, x in b.groupby(keys)]
+    rows = [
+        {
+            **dict(zip(keys, k)),
+            "bias": x.bias_mean.mean(),
+            "seed_std": x.bias_mean.std(ddof=1),
+            "std": math.sqrt((x.bias_std**2).mean() + ((x.bias_mean - x.bias_mean.mean()) ** 2).mean()),
+            "normalised": x.normalised_bias.mean(),
+            "normalised_std": x.normalised_bias.std(ddof=1),
+            "n": x.run.nunique(),
+            **settings.loc[k[:2]].to_dict(),
+        }
+        for k, x in b.groupby(keys)
+    ]
     return pd.DataFrame(rows)
 
 
@@ -239,8 +258,10 @@ def fig_bias(runs: Runs, out: Path) -> Result:
     written = []
     for env_id, c in curves.groupby("env_id"):
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.3))
-        per = {method: _seeds_x_pairs(int(m.n.max()), m.pairs.iloc[0], m.points.iloc[0])
-               for method, m in c.groupby("method")}
+        per = {
+            method: _seeds_x_pairs(int(m.n.max()), m.pairs.iloc[0], m.points.iloc[0])
+            for method, m in c.groupby("method")
+        }
         same = len(set(per.values())) == 1
         for method, m in c.groupby("method"):
             label = method if same else f"{method} ({per[method]})"
@@ -252,10 +273,15 @@ def fig_bias(runs: Runs, out: Path) -> Result:
             a.set_xlabel("environment steps")
         n = c.groupby("method").n.max()
         what = next(iter(per.values())) if same else "seeds × pairs per line in the legend"
-        ax.set(title=f"{env_id}: estimation bias Q_pred − Q_true (each seed's mean over its pairs)\n"
-                     f"{what}; {band_text(n)}", ylabel="bias")
-        ax2.set(title=f"normalised bias (REDQ's: per pair, then the mean)\n{band_text(n)}",
-                ylabel="bias / max(|Q_true|, 10)")
+        ax.set(
+            title=f"{env_id}: estimation bias Q_pred − Q_true (each seed's mean over its pairs)\n"
+            f"{what}; {band_text(n)}",
+            ylabel="bias",
+        )
+        ax2.set(
+            title=f"normalised bias (REDQ's: per pair, then the mean)\n{band_text(n)}",
+            ylabel="bias / max(|Q_true|, 10)",
+        )
         ax.legend(fontsize=7)
         written.append(_save(fig, out / f"bias_{_slug(env_id)}.png"))
     return written, []
@@ -269,8 +295,9 @@ def return_vs_T_figure(env_id: str, runs: pd.DataFrame, styles: Styles | None = 
     fig, ax = plt.subplots(figsize=(6, 4))
     for family, f in runs.groupby("family"):
         s = f.groupby("T").final_return.agg(["mean", lambda x: x.std(ddof=1)]).sort_index()
-        ax.errorbar(s.index, s["mean"], yerr=np.nan_to_num(s.iloc[:, 1]), marker="o", capsize=3, label=family,
-                    **styles[family])
+        ax.errorbar(
+            s.index, s["mean"], yerr=np.nan_to_num(s.iloc[:, 1]), marker="o", capsize=3, label=family, **styles[family]
+        )
     n = runs.groupby(["family", "T"]).size()
     ax.set(title=f"{env_id}: final return vs T\n{band_text(n, 'bars')}", xlabel="T", ylabel="final return")
     ax.set_xscale("symlog", linthresh=1)
@@ -288,8 +315,10 @@ def fig_return_vs_T(runs: Runs, out: Path) -> Result:
     if swept.empty:
         return [], ["final return vs temperature: no family ran more than one T in an env"]
     styles = report_styles(runs)
-    return [_save(return_vs_T_figure(env_id, e, styles), out / f"return_vs_T_{_slug(env_id)}.png")
-            for env_id, e in swept.groupby("env_id")], []
+    return [
+        _save(return_vs_T_figure(env_id, e, styles), out / f"return_vs_T_{_slug(env_id)}.png")
+        for env_id, e in swept.groupby("env_id")
+    ], []
 
 
 def _without_clip(group: str) -> str:
@@ -307,7 +336,9 @@ def fig_clip(runs: Runs, out: Path) -> Result:
     curves = learning_curves(runs)
     if ebr.empty:
         return [], ["EBR vs clip range (Fig 8): no finished run logged EBR"]
-    ebr = ebr[ebr["clip"] != ""].assign(setting=lambda d: d.group.map(_without_clip), label=lambda d: d.method.map(_no_clip))
+    ebr = ebr[ebr["clip"] != ""].assign(
+        setting=lambda d: d.group.map(_without_clip), label=lambda d: d.method.map(_no_clip)
+    )
     swept = ebr.groupby(["env_id", "setting"]).filter(lambda g: g["clip"].nunique() > 1)
     if swept.empty:
         return [], ["EBR vs clip range (Fig 8): no SMSE setting ran more than one clip"]
@@ -320,8 +351,11 @@ def fig_clip(runs: Runs, out: Path) -> Result:
             c = returns[returns.method == method]
             _band(ax, c.step.to_numpy(), c["mean"].to_numpy(), c["std"].to_numpy(), f"clip={clip}", styles[method])
             _band(ax2, m.step.to_numpy(), m["mean"].to_numpy(), m["std"].to_numpy(), f"clip={clip}", styles[method])
-        ax.set(title=f"{env_id}: {s['label'].iloc[0]} return\n{band_text(_seeds(returns))}",
-               xlabel="environment steps", ylabel="return")
+        ax.set(
+            title=f"{env_id}: {s['label'].iloc[0]} return\n{band_text(_seeds(returns))}",
+            xlabel="environment steps",
+            ylabel="return",
+        )
         ax2.set(title=f"effective batch ratio\n{band_text(_seeds(s))}", xlabel="environment steps", ylabel="EBR")
         ax.legend(fontsize=7)
         ax2.legend(fontsize=7)
@@ -340,7 +374,9 @@ def fig_update_time(table: pd.DataFrame, path: Path) -> Path:
     for x, v in enumerate(table.ms):
         ax.text(x, v / 2, f"{v:.2f}", ha="center", va="center", fontsize=8, color="white")
     whiskers = "; whiskers: fastest–slowest block" if err is not None else ""
-    ax.set(ylabel="ms per training step (median block)",
-           title=f"Update time per training step (Ant sizes, batch 256){whiskers}")
+    ax.set(
+        ylabel="ms per training step (median block)",
+        title=f"Update time per training step (Ant sizes, batch 256){whiskers}",
+    )
     ax.tick_params(axis="x", labelrotation=20)
     return _save(fig, path)

@@ -7,6 +7,7 @@ every task (column) on its own, as many runs as there are with replacement; the 
 are rliable's under ``np.random.seed(seed)`` (tested against its numbers). Kept here instead of
 importing rliable, whose ``arch`` dependency does not import under pandas 3.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,7 +23,7 @@ def trimmed_mean(x: np.ndarray, cut: float = 0.25) -> np.ndarray:
     (scipy.stats.trim_mean, which rliable's aggregate_iqm calls)."""
     n = x.shape[-1]
     k = int(cut * n)
-    return np.sort(x, axis=-1)[..., k:n - k].mean(axis=-1)
+    return np.sort(x, axis=-1)[..., k : n - k].mean(axis=-1)
 
 
 def iqm(scores: np.ndarray) -> float:

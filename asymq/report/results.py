@@ -28,6 +28,7 @@ A stage's notes, hand-written in ``results/<stage>/notes.md``, are placed under 
 by ``standing.md``, where its unfinished runs stood when the campaign runner last stopped (written by
 ``asymq.campaign``).
 """
+
 from __future__ import annotations
 
 import functools
@@ -55,13 +56,22 @@ def published() -> dict:
     """``published.yaml``: the paper's Tables 1 and 4 and CleanRL's returns, keyed for look-up."""
     raw = yaml.safe_load((HERE / "published.yaml").read_text())
     t1, t4 = raw["paper_table1"], raw["paper_table4"]
-    paper = {(env, m["algo"], m["loss"]): tuple(cell) for env, row in t1["envs"].items()
-             for m, cell in zip(t1["methods"], row["cells"])}
+    paper = {
+        (env, m["algo"], m["loss"]): tuple(cell)
+        for env, row in t1["envs"].items()
+        for m, cell in zip(t1["methods"], row["cells"])
+    }
     minatar = {(c["env"], c["algo"], c["loss"]): (c["mean"], c["std"]) for c in t4["cells"]}
-    return {"paper": paper, "minatar": minatar, "table1": t1, "table4": t4,
-            "scale": {env: row["scale"] for env, row in t1["envs"].items()},
-            "cleanrl": {(c["env"], c["algo"]): (c["mean"], c["std"]) for c in raw["cleanrl"]["cells"]},
-            "cleanrl_meta": raw["cleanrl"], "cleanrl_sac": raw["cleanrl_sac_v2"]}
+    return {
+        "paper": paper,
+        "minatar": minatar,
+        "table1": t1,
+        "table4": t4,
+        "scale": {env: row["scale"] for env, row in t1["envs"].items()},
+        "cleanrl": {(c["env"], c["algo"]): (c["mean"], c["std"]) for c in raw["cleanrl"]["cells"]},
+        "cleanrl_meta": raw["cleanrl"],
+        "cleanrl_sac": raw["cleanrl_sac_v2"],
+    }
 
 
 @functools.cache
@@ -103,15 +113,19 @@ def _paper(env: str, mean_std: tuple[float, float] | None) -> str:
     scale = published()["scale"].get(env)
     if scale is None:
         return f"{mean_std[0]:.2f} ± {mean_std[1]:.2f} (at {steps_label(paper_steps(env, 'dqn'))})"
-    return f"{mean_std[0] / 10 ** scale:.2f} ± {mean_std[1] / 10 ** scale:.2f} ({_power(scale)})"
+    return f"{mean_std[0] / 10**scale:.2f} ± {mean_std[1] / 10**scale:.2f} ({_power(scale)})"
 
 
 def _finished(runs) -> pd.DataFrame:
     """The finished runs, each with its stage (the name of its run dir's parent), an int seed and its
     three metrics (stats.run_metrics)."""
     ok = runs.ok.assign(stage=[Path(d).parent.name for d in runs.ok.run_dir], seed=runs.ok.seed.astype(int))
-    metrics = [stats.run_metrics(runs.evals[runs.evals.run == r.run], int(r.total_steps if pd.notna(r.total_steps) else r.step))
-               for r in ok.itertuples()]
+    metrics = [
+        stats.run_metrics(
+            runs.evals[runs.evals.run == r.run], int(r.total_steps if pd.notna(r.total_steps) else r.step)
+        )
+        for r in ok.itertuples()
+    ]
     return ok.assign(**{k: [m[k] for m in metrics] for k in stats.METRICS})
 
 
@@ -120,7 +134,9 @@ def arithmetic(runs, run_ids) -> dict[str, int]:
     ("native"), any segment without ("as fp32 products"), or nothing recorded."""
     counts = {"native": 0, "as fp32 products": 0, "not recorded": 0}
     for d in runs.runs[runs.runs.run.isin(run_ids)].run_dir:
-        flags = {(g.get("machine") or {}).get("bf16_instructions") for g in (read_summary(Path(d)) or {}).get("segments", [])}
+        flags = {
+            (g.get("machine") or {}).get("bf16_instructions") for g in (read_summary(Path(d)) or {}).get("segments", [])
+        }
         counts["as fp32 products" if False in flags else "native" if flags == {True} else "not recorded"] += 1
     return counts
 
@@ -130,15 +146,32 @@ def arms(runs) -> pd.DataFrame:
     returns and the other two metrics per seed, mean ± std, IQM, and for bf16 how its runs computed."""
     ok = _finished(runs)
     rows = []
-    for (env, algo, loss, precision, method), g in ok.groupby(["env", "algo", "loss", "precision", "method"], sort=True):
+    for (env, algo, loss, precision, method), g in ok.groupby(
+        ["env", "algo", "loss", "precision", "method"], sort=True
+    ):
         r = g.final_return.to_numpy(float)
-        rows.append({"stage": ", ".join(sorted(set(g.stage))), "env": env, "env_id": g.env_id.iloc[0], "algo": algo,
-                     "loss": loss, "T": g["T"].iloc[0], "precision": precision, "method": method, "n": len(r),
-                     "seeds": sorted(int(s) for s in g.seed), "runs": list(g.run),
-                     "steps": int(g.step.max()), "returns": r, "mean": r.mean(),
-                     **{f"m_{k}": g[k].to_numpy(float) for k in stats.METRICS},
-                     "std": r.std(ddof=1) if len(r) > 1 else math.nan, "iqm": iqm(r),
-                     "arithmetic": arithmetic(runs, g.run) if precision == "bf16" else None})
+        rows.append(
+            {
+                "stage": ", ".join(sorted(set(g.stage))),
+                "env": env,
+                "env_id": g.env_id.iloc[0],
+                "algo": algo,
+                "loss": loss,
+                "T": g["T"].iloc[0],
+                "precision": precision,
+                "method": method,
+                "n": len(r),
+                "seeds": sorted(int(s) for s in g.seed),
+                "runs": list(g.run),
+                "steps": int(g.step.max()),
+                "returns": r,
+                "mean": r.mean(),
+                **{f"m_{k}": g[k].to_numpy(float) for k in stats.METRICS},
+                "std": r.std(ddof=1) if len(r) > 1 else math.nan,
+                "iqm": iqm(r),
+                "arithmetic": arithmetic(runs, g.run) if precision == "bf16" else None,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -173,10 +206,20 @@ def table1_layout(table: pd.DataFrame) -> tuple[list[str], list[list[str]], list
                 continue
             ranked = arms.assign(fp32=arms.precision == "fp32").sort_values(["fp32", "n", "mean"], ascending=False)
             a = ranked.iloc[0]
-            which = [w for w in (f"T={a['T']:g}" if a.loss in T_LOSSES and not math.isnan(a["T"]) else "", a.precision if a.precision != "fp32" else "",
-                                 seeds_text(a.n) if a.n < 5 else "") if w]
-            cells.append(f"{a['mean'] / scale:.2f} ± {a['std'] / scale:.2f}" + (f" [{', '.join(which)}]" if which else "")
-                         + f" ({paper})")
+            which = [
+                w
+                for w in (
+                    f"T={a['T']:g}" if a.loss in T_LOSSES and not math.isnan(a["T"]) else "",
+                    a.precision if a.precision != "fp32" else "",
+                    seeds_text(a.n) if a.n < 5 else "",
+                )
+                if w
+            ]
+            cells.append(
+                f"{a['mean'] / scale:.2f} ± {a['std'] / scale:.2f}"
+                + (f" [{', '.join(which)}]" if which else "")
+                + f" ({paper})"
+            )
             if len(arms) > 1:
                 notes.append(f"{env_id} {m['label']}: {a.method} of {', '.join(arms.method)}")
         rows.append([f"{env_id} ({_power(row['scale'])})", *cells])
@@ -208,11 +251,21 @@ def _versus(arm: pd.Series, base: pd.Series, planned: Planned, judge) -> dict:
     welch = {k: stats.welch(base[f"m_{k}"], arm[f"m_{k}"]) if enough else None for k in stats.METRICS}
     diff = float(arm.returns.mean() - base.returns.mean())
     mixed = arithmetic_note(arm, base)
-    return {"env_id": arm.env_id, "vs": f"{arm.method} − {base.method}", "diff": diff, "n": n, "welch": welch,
-            "boot": stats.bootstrap(base.returns, arm.returns, REPS) if enough else None,
-            "scale": max(abs(arm["mean"]), abs(base["mean"])), "judged": enough and n >= due,
-            "verdict": f"no verdict yet: {n} of {due} seeds finished" if n < due else
-                       f"no verdict: {seeds_text(n)}" if not enough else judge(welch["final"]) + mixed}
+    return {
+        "env_id": arm.env_id,
+        "vs": f"{arm.method} − {base.method}",
+        "diff": diff,
+        "n": n,
+        "welch": welch,
+        "boot": stats.bootstrap(base.returns, arm.returns, REPS) if enough else None,
+        "scale": max(abs(arm["mean"]), abs(base["mean"])),
+        "judged": enough and n >= due,
+        "verdict": f"no verdict yet: {n} of {due} seeds finished"
+        if n < due
+        else f"no verdict: {seeds_text(n)}"
+        if not enough
+        else judge(welch["final"]) + mixed,
+    }
 
 
 def arithmetic_note(arm: pd.Series, base: pd.Series) -> str:
@@ -288,7 +341,9 @@ def standing(arm: pd.Series, short_of: str | None) -> str:
 
 def _base(table: pd.DataFrame, arm: pd.Series, algo: str) -> pd.Series | None:
     """The MSE arm of ``algo`` on ``arm``'s env at its precision."""
-    base = table[(table.env == arm.env) & (table.algo == algo) & (table.loss == "mse") & (table.precision == arm.precision)]
+    base = table[
+        (table.env == arm.env) & (table.algo == algo) & (table.loss == "mse") & (table.precision == arm.precision)
+    ]
     return None if base.empty else base.iloc[0]
 
 
@@ -304,9 +359,16 @@ def comparisons(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
         steps, full = min(arm.steps, base.steps), paper_steps(arm.env, arm.algo)
         short_of = f"{steps_label(steps)} of the paper's protocol's {steps_label(full)} steps" if steps < full else None
         c = _versus(arm, base, planned, lambda w: verdict(w.lo, w.hi, paper, min(arm.n, base.n), short_of))
-        out.append({**c, "iqm": (base.iqm, arm.iqm), "paper": paper, "short_of": short_of,
-                    "consistent": consistency(c, paper, short_of),
-                    "standing": f"{standing(base, short_of)}; {standing(arm, short_of)}"})
+        out.append(
+            {
+                **c,
+                "iqm": (base.iqm, arm.iqm),
+                "paper": paper,
+                "short_of": short_of,
+                "consistent": consistency(c, paper, short_of),
+                "standing": f"{standing(base, short_of)}; {standing(arm, short_of)}",
+            }
+        )
     return out
 
 
@@ -342,8 +404,15 @@ def against_td3(table: pd.DataFrame, planned: Planned | None = None) -> list[dic
             continue
         c = _tost_versus(arm, base, planned, lambda e: stats.equivalence_verdict(e, "TD3"))
         paper = _paper_difference(arm.env, ("ddpg", arm.loss), ("td3", "mse"))
-        out.append({**c, "means": (base["mean"], arm["mean"]), "paper": paper, "consistent": consistency(c, paper, None),
-                    "standing": f"{standing(base, None)}; {standing(arm, None)}"})
+        out.append(
+            {
+                **c,
+                "means": (base["mean"], arm["mean"]),
+                "paper": paper,
+                "consistent": consistency(c, paper, None),
+                "standing": f"{standing(base, None)}; {standing(arm, None)}",
+            }
+        )
     return out
 
 
@@ -353,34 +422,60 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
     out, planned = [], planned or {}
     for _, arm in table[table.precision != "fp32"].iterrows():
         same_t = table["T"].isna() if math.isnan(arm["T"]) else table["T"] == arm["T"]
-        base = table[(table.env == arm.env) & (table.algo == arm.algo) & (table.loss == arm.loss)
-                     & (table.precision == "fp32") & same_t]
+        base = table[
+            (table.env == arm.env)
+            & (table.algo == arm.algo)
+            & (table.loss == arm.loss)
+            & (table.precision == "fp32")
+            & same_t
+        ]
         if base.empty:
             continue
         base = base.iloc[0]
         c = _tost_versus(arm, base, planned, lambda e, p=arm.precision: parity_verdict(p, e))
-        out.append({**c, "fp32": (base["mean"], base["std"]), "other": (arm["mean"], arm["std"]),
-                    "rel": c["diff"] / abs(base["mean"]) if base["mean"] else math.nan,
-                    "arithmetic": arm.get("arithmetic"), "what": f"{arm.env_id} {arm.method}"})
+        out.append(
+            {
+                **c,
+                "fp32": (base["mean"], base["std"]),
+                "other": (arm["mean"], arm["std"]),
+                "rel": c["diff"] / abs(base["mean"]) if base["mean"] else math.nan,
+                "arithmetic": arm.get("arithmetic"),
+                "what": f"{arm.env_id} {arm.method}",
+            }
+        )
     return out
 
 
 def unmatched_ddpg(table: pd.DataFrame) -> str:
     """A sentence naming the DDPG arms with an asymmetric loss that have no TD3 arm at their precision."""
-    left = [f"{a.env_id} {a.method}" for _, a in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows()
-            if _base(table, a, "td3") is None]
+    left = [
+        f"{a.env_id} {a.method}"
+        for _, a in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows()
+        if _base(table, a, "td3") is None
+    ]
     return f"Without a TD3 arm at their precision, so not set against one: {', '.join(left)}." if left else ""
 
 
 def untested_bf16(table: pd.DataFrame) -> str:
     """A sentence naming the bf16 arms whose (env, algo) no parity row measured."""
-    tested = {(a.env, a.algo) for _, a in table[table.precision != "fp32"].iterrows()
-              if not table[(table.env == a.env) & (table.algo == a.algo) & (table.loss == a.loss)
-                           & (table.precision == "fp32")].empty}
-    left = [f"{a.env_id} {a.method}" for _, a in table[table.precision == "bf16"].iterrows() if (a.env, a.algo) not in tested]
-    return ("The bf16 arms whose env and algorithm no parity row measured, trained at bf16 on this row's verdict: "
-            f"{', '.join(left)}; their comparisons are between bf16 arms, and no claim here covers their precision."
-            if left else "")
+    tested = {
+        (a.env, a.algo)
+        for _, a in table[table.precision != "fp32"].iterrows()
+        if not table[
+            (table.env == a.env) & (table.algo == a.algo) & (table.loss == a.loss) & (table.precision == "fp32")
+        ].empty
+    }
+    left = [
+        f"{a.env_id} {a.method}"
+        for _, a in table[table.precision == "bf16"].iterrows()
+        if (a.env, a.algo) not in tested
+    ]
+    return (
+        "The bf16 arms whose env and algorithm no parity row measured, trained at bf16 on this row's verdict: "
+        f"{', '.join(left)}; their comparisons are between bf16 arms, and no claim here covers their precision."
+        if left
+        else ""
+    )
 
 
 def parity_verdict(precision: str, e: stats.Equivalence) -> str:
@@ -388,9 +483,11 @@ def parity_verdict(precision: str, e: stats.Equivalence) -> str:
     if e.equivalent:
         side = {1: "above", -1: "below", 0: ""}[e.at95.side()]
         return f"{precision} learns as fp32: equivalent within the margin" + (
-            f", though {side} fp32 (the 95% interval excludes 0)" if side else "")
-    return f"{precision} does not pass: " + stats.equivalence_verdict(e, "fp32").replace("not shown equivalent",
-                                                                                         "not shown equivalent to fp32")
+            f", though {side} fp32 (the 95% interval excludes 0)" if side else ""
+        )
+    return f"{precision} does not pass: " + stats.equivalence_verdict(e, "fp32").replace(
+        "not shown equivalent", "not shown equivalent to fp32"
+    )
 
 
 SIDE = {1: "lies above 0", -1: "lies below 0", 0: "holds 0"}
@@ -405,8 +502,12 @@ def sparse_windows(runs) -> str:
         total = int(r.total_steps if pd.notna(r.total_steps) else r.step)
         if (ev.step > (1 - stats.LAST_FRACTION) * total).sum() <= 1:
             single.add(r.env_id)
-    return (f"On {', '.join(sorted(single))} the evaluations are too far apart for the last 10% to hold more than "
-            "the final one: there it is the final return again." if single else "")
+    return (
+        f"On {', '.join(sorted(single))} the evaluations are too far apart for the last 10% to hold more than "
+        "the final one: there it is the final return again."
+        if single
+        else ""
+    )
 
 
 def direction(d: stats.Difference | None) -> str:
@@ -421,19 +522,27 @@ def disagreements(comps: list[dict]) -> list[str]:
         if not c["judged"]:
             continue
         final = c["welch"]["final"]
-        other = [f"{stats.METRICS[k]} it {direction(c['welch'][k])} ({_interval(c, c['welch'][k])})"
-                 for k in ("last10", "auc") if c["welch"][k].side() != final.side()]
+        other = [
+            f"{stats.METRICS[k]} it {direction(c['welch'][k])} ({_interval(c, c['welch'][k])})"
+            for k in ("last10", "auc")
+            if c["welch"][k].side() != final.side()
+        ]
         if other:
-            out.append(f"- {c['env_id']}, {c['vs']}: the final return's interval {direction(final)} "
-                       f"({_interval(c)}), but for the " + ", and for the ".join(other) + ".")
+            out.append(
+                f"- {c['env_id']}, {c['vs']}: the final return's interval {direction(final)} "
+                f"({_interval(c)}), but for the " + ", and for the ".join(other) + "."
+            )
         eq = c.get("equivalence")
         kind = lambda v: v.split(":")[0].split(",")[0]
         changed = [k for k in ("last10", "auc") if eq and kind(eq[k]) != kind(eq["final"])]
         if changed:
-            out.append(f"- {c['env_id']}, {c['vs']}: the equivalence test gives \"{kind(eq['final'])}\" on the final "
-                       "return, but " + ", and ".join(f"\"{kind(eq[k])}\" on the {stats.METRICS[k]}" for k in changed)
-                       + " (each with a margin of ±10% of the reference arm's mean of that metric): the verdict holds for "
-                       "the final return only.")
+            out.append(
+                f'- {c["env_id"]}, {c["vs"]}: the equivalence test gives "{kind(eq["final"])}" on the final '
+                "return, but "
+                + ", and ".join(f'"{kind(eq[k])}" on the {stats.METRICS[k]}' for k in changed)
+                + " (each with a margin of ±10% of the reference arm's mean of that metric): the verdict holds for "
+                "the final return only."
+            )
     return out
 
 
@@ -446,13 +555,19 @@ def loss_asymmetry(runs, table: pd.DataFrame) -> tuple[list[list[str]], list[str
         if tr.empty or "ebr" not in tr or tr.ebr.dropna().empty:
             continue
         ebr = tr.ebr.dropna().to_numpy(float)
-        lo, hi = (float(np.nanmin(tr.w_min)), float(np.nanmax(tr.w_max))) if "w_min" in tr and tr.w_min.notna().any()             else (math.nan, math.nan)
+        lo, hi = (
+            (float(np.nanmin(tr.w_min)), float(np.nanmax(tr.w_max)))
+            if "w_min" in tr and tr.w_min.notna().any()
+            else (math.nan, math.nan)
+        )
         p5, med, p95 = np.percentile(ebr, [5, 50, 95])
         weights = "–" if math.isnan(lo) else f"[{lo:.3g}, {hi:.3g}]"
         rows.append([arm.env_id, arm.method, weights, f"{med:.3f} ({p5:.3f}–{p95:.3f})"])
         if med > 0.99:
-            nearly.append(f"{arm.method} on {arm.env_id}: the weights stay within {weights} and the EBR is {med:.3f}, so "
-                          "at this T the loss is nearly MSE, and its difference from MSE says little about asymmetry.")
+            nearly.append(
+                f"{arm.method} on {arm.env_id}: the weights stay within {weights} and the EBR is {med:.3f}, so "
+                "at this T the loss is nearly MSE, and its difference from MSE says little about asymmetry."
+            )
     return rows, nearly
 
 
@@ -504,7 +619,9 @@ def run_rows(runs) -> list[list[str]]:
         segments = s.get("segments") or []
         # each machine and commit once, in the order the run's segments first trained on them
         commits = list(dict.fromkeys(short_commit(g.get("commit")) for g in segments)) or ["(not recorded)"]
-        machines = list(dict.fromkeys(machine_label(g["machine"]) for g in segments if g.get("machine"))) or ["(not recorded)"]
+        machines = list(dict.fromkeys(machine_label(g["machine"]) for g in segments if g.get("machine"))) or [
+            "(not recorded)"
+        ]
         wall = float(s.get("wall_time_s") or math.nan)
         members = int(s.get("members") or 1)
         # pack sizes per start or resume (a relaunch can re-split a pack): member-steps weighted by steps.
@@ -520,10 +637,21 @@ def run_rows(runs) -> list[list[str]]:
         train, logs = _logs_of(runs, r.run)
         split = stretches.wall_split(train, s, logs)
         hours = [f"{split[k] / 3600:.1f}" for k in ("trained_s", "retrained_s", "stalled_s")]
-        rows.append([f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}", str(int(r.seed)), num(r.final_return),
-                     f"{wall / 3600:.1f}", *hours, f"{int(r.step) / wall:.0f}" if wall > 0 else "–",
-                     f"{member_steps / wall:.0f}" if wall > 0 and member_steps == member_steps else "–", pack,
-                     precision_label(str(s.get("precision", "?")), segments), "; ".join(machines), ", ".join(commits)])
+        rows.append(
+            [
+                f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}",
+                str(int(r.seed)),
+                num(r.final_return),
+                f"{wall / 3600:.1f}",
+                *hours,
+                f"{int(r.step) / wall:.0f}" if wall > 0 else "–",
+                f"{member_steps / wall:.0f}" if wall > 0 and member_steps == member_steps else "–",
+                pack,
+                precision_label(str(s.get("precision", "?")), segments),
+                "; ".join(machines),
+                ", ".join(commits),
+            ]
+        )
     return rows
 
 
@@ -539,16 +667,36 @@ def lost_rows(runs) -> list[list[str]]:
         s = read_summary(Path(r.run_dir)) or {}
         train, logs = _logs_of(runs, r.run)
         for st in stretches.lost_stretches(train, s, logs):
-            to = f"{st.to_step:,}" if st.exact else "unknown" if st.to_step is None else \
-                f"about {steps_label(round(st.to_step, -3))} or more"
-            rows.append([f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}", f"{st.from_step:,}", to,
-                         f"{st.lost_s / 3600:.2f}", "recorded" if st.exact else "estimated from the time jump"])
+            to = (
+                f"{st.to_step:,}"
+                if st.exact
+                else "unknown"
+                if st.to_step is None
+                else f"about {steps_label(round(st.to_step, -3))} or more"
+            )
+            rows.append(
+                [
+                    f"{Path(r.run_dir).parent.name}/{Path(r.run_dir).name}",
+                    f"{st.from_step:,}",
+                    to,
+                    f"{st.lost_s / 3600:.2f}",
+                    "recorded" if st.exact else "estimated from the time jump",
+                ]
+            )
     return rows
 
 
 def table_md(header: list[str], rows: list[list[str]]) -> str:
-    return "\n".join(["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|",
-                      *["| " + " | ".join(r) + " |" for r in rows]]) + "\n"
+    return (
+        "\n".join(
+            [
+                "| " + " | ".join(header) + " |",
+                "|" + "|".join("---" for _ in header) + "|",
+                *["| " + " | ".join(r) + " |" for r in rows],
+            ]
+        )
+        + "\n"
+    )
 
 
 def planned_seeds() -> Planned:
@@ -577,11 +725,14 @@ def campaign_plan(results: Path) -> list[list[str]]:
     for stage, jobs in stage_jobs().items():
         path = CONF / f"{stage}.yaml"
         comment = " ".join(ln.lstrip("# ") for ln in path.read_text().splitlines()[1:] if ln.startswith("#"))
-        what = re.split(r" \(paper Table [14]", comment.split(": ", 1)[-1].split(". ")[0])[0]  # its paper cells have a column
+        what = re.split(r" \(paper Table [14]", comment.split(": ", 1)[-1].split(". ")[0])[
+            0
+        ]  # its paper cells have a column
         cells = sorted({(j["env"], j["algo"], j["loss"]) for j in jobs})
         done = [p for p in (results / stage).glob("*/summary.json") if _status(p.parent) == "finished"]
-        paper = "; ".join(f"{a}+{loss}: {_paper(e, paper_of(e, a, loss))}" for e, a, loss in cells
-                          if paper_of(e, a, loss))
+        paper = "; ".join(
+            f"{a}+{loss}: {_paper(e, paper_of(e, a, loss))}" for e, a, loss in cells if paper_of(e, a, loss)
+        )
         precision = ", ".join(sorted({j["precision"] for j in jobs}))
         rows.append([stage, what, precision, str(len(jobs)), str(len(done)), paper or "–"])
     return rows
@@ -612,97 +763,264 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
     pub, margin = published(), f"{stats.EQUIVALENCE_MARGIN:.0%}"
     level = f"{stats.LEVEL:.0%}"
     excluded = 0 if runs is None else len(runs.excluded) + len(runs.unreadable)
-    left_out = (f"{excluded} run director{'y is' if excluded == 1 else 'ies are'} left out of every number, each with "
-                "its reason under [Runs left out](#runs-left-out)." if excluded else "No run is left out.")
+    left_out = (
+        f"{excluded} run director{'y is' if excluded == 1 else 'ies are'} left out of every number, each with "
+        "its reason under [Runs left out](#runs-left-out)."
+        if excluded
+        else "No run is left out."
+    )
     lines = block("intro", protocol=evaluation_protocol(runs), level=level, margin=margin, left_out=left_out)
-    lines += block("campaign", table=table_md(["stage", "what", "precision", "runs", "finished",
-                                               "paper (Table 1 on -v3; Table 4)"], campaign_plan(results)))
+    lines += block(
+        "campaign",
+        table=table_md(
+            ["stage", "what", "precision", "runs", "finished", "paper (Table 1 on -v3; Table 4)"],
+            campaign_plan(results),
+        ),
+    )
     if table.empty:
         lines += block("no_runs")
     else:
-        header = ["env", "method", "stage", "seeds", "steps", "precision", "asymq", "asymq IQM", "paper (Table 1; Table 4)",
-                  "CleanRL"]
-        rows = [[r.env_id, r.method, r.stage, str(r.n), steps_label(r.steps), precision_cell(r), _fmt((r["mean"], r["std"])),
-                 num(r.iqm), _paper(r.env, paper_of(r.env, r.algo, r.loss)),
-                 _fmt(pub["cleanrl"].get((r.env, r.algo)) if r.loss == "mse" else None)] for _, r in table.iterrows()]
+        header = [
+            "env",
+            "method",
+            "stage",
+            "seeds",
+            "steps",
+            "precision",
+            "asymq",
+            "asymq IQM",
+            "paper (Table 1; Table 4)",
+            "CleanRL",
+        ]
+        rows = [
+            [
+                r.env_id,
+                r.method,
+                r.stage,
+                str(r.n),
+                steps_label(r.steps),
+                precision_cell(r),
+                _fmt((r["mean"], r["std"])),
+                num(r.iqm),
+                _paper(r.env, paper_of(r.env, r.algo, r.loss)),
+                _fmt(pub["cleanrl"].get((r.env, r.algo)) if r.loss == "mse" else None),
+            ]
+            for _, r in table.iterrows()
+        ]
         meta, sac = pub["cleanrl_meta"], pub["cleanrl_sac"]
         t1_header, t1_rows, t1_notes = table1_layout(table)
-        lines += block("table1", table=table_md(t1_header, t1_rows), source=pub["table1"]["source"],
-                       choices=("Where an env holds several arms of a method, the cell is: " + "; ".join(t1_notes) + "."
-                                if t1_notes else ""))
-        lines += block("final_returns", table=table_md(header, rows), seeds=table_md(*seed_rows(runs)),
-                       cleanrl_source=meta["source"], cleanrl_ddpg=meta["pages"]["ddpg"]["url"],
-                       cleanrl_td3=meta["pages"]["td3"]["url"], cleanrl_sac_source=sac["source"],
-                       cleanrl_sac_url=sac["page"]["url"], paper_source=pub["table1"]["source"],
-                       cleanrl_sac=", ".join(f"{c['env_id']} {_fmt((c['mean'], c['std']))}" for c in sac["cells"]))
+        lines += block(
+            "table1",
+            table=table_md(t1_header, t1_rows),
+            source=pub["table1"]["source"],
+            choices=(
+                "Where an env holds several arms of a method, the cell is: " + "; ".join(t1_notes) + "."
+                if t1_notes
+                else ""
+            ),
+        )
+        lines += block(
+            "final_returns",
+            table=table_md(header, rows),
+            seeds=table_md(*seed_rows(runs)),
+            cleanrl_source=meta["source"],
+            cleanrl_ddpg=meta["pages"]["ddpg"]["url"],
+            cleanrl_td3=meta["pages"]["td3"]["url"],
+            cleanrl_sac_source=sac["source"],
+            cleanrl_sac_url=sac["page"]["url"],
+            paper_source=pub["table1"]["source"],
+            cleanrl_sac=", ".join(f"{c['env_id']} {_fmt((c['mean'], c['std']))}" for c in sac["cells"]),
+        )
         planned = planned_seeds()
-        comps, matches, checks = comparisons(table, planned), against_td3(table, planned), precision_checks(table, planned)
+        comps, matches, checks = (
+            comparisons(table, planned),
+            against_td3(table, planned),
+            precision_checks(table, planned),
+        )
         if comps:
-            header = ["env", "difference", f"asymq (Welch {level})", f"bootstrap {level}", "IQM (MSE → loss)", "paper",
-                      "verdict", "the paper's difference", "against the paper (MSE; loss)"]
-            rows = [[c["env_id"], c["vs"], _interval(c), _interval(c, c["boot"]) if c["boot"] else "–",
-                     f"{num(c['iqm'][0])} → {num(c['iqm'][1])}", "–" if c["paper"] is None else num(c["paper"]),
-                     c["verdict"], c["consistent"], c["standing"]] for c in comps]
+            header = [
+                "env",
+                "difference",
+                f"asymq (Welch {level})",
+                f"bootstrap {level}",
+                "IQM (MSE → loss)",
+                "paper",
+                "verdict",
+                "the paper's difference",
+                "against the paper (MSE; loss)",
+            ]
+            rows = [
+                [
+                    c["env_id"],
+                    c["vs"],
+                    _interval(c),
+                    _interval(c, c["boot"]) if c["boot"] else "–",
+                    f"{num(c['iqm'][0])} → {num(c['iqm'][1])}",
+                    "–" if c["paper"] is None else num(c["paper"]),
+                    c["verdict"],
+                    c["consistent"],
+                    c["standing"],
+                ]
+                for c in comps
+            ]
             short = sorted({f"{c['env_id']}: {c['short_of']}" for c in comps if c["short_of"]})
-            lines += block("against_mse", table=table_md(header, rows), level=level,
-                           short_of="; ".join(short) or "no arm today")
+            lines += block(
+                "against_mse", table=table_md(header, rows), level=level, short_of="; ".join(short) or "no arm today"
+            )
         if matches:
-            header = ["env", "difference", "means (TD3 → DDPG)", f"asymq (Welch {level})", "90% interval", "margin", "paper",
-                      "verdict", "the paper's difference", "against the paper (TD3; DDPG)"]
-            rows = [[m["env_id"], m["vs"], f"{num(m['means'][0])} → {num(m['means'][1])}", _interval(m),
-                     _interval(m, m["tost90"]) if m["tost90"] else "–", f"±{num(m['margin'])}",
-                     "–" if m["paper"] is None else num(m["paper"]), m["verdict"], m["consistent"], m["standing"]]
-                    for m in matches]
-            lines += block("one_critic", table=table_md(header, rows), level=level, margin=margin,
-                           unmatched=unmatched_ddpg(table))
+            header = [
+                "env",
+                "difference",
+                "means (TD3 → DDPG)",
+                f"asymq (Welch {level})",
+                "90% interval",
+                "margin",
+                "paper",
+                "verdict",
+                "the paper's difference",
+                "against the paper (TD3; DDPG)",
+            ]
+            rows = [
+                [
+                    m["env_id"],
+                    m["vs"],
+                    f"{num(m['means'][0])} → {num(m['means'][1])}",
+                    _interval(m),
+                    _interval(m, m["tost90"]) if m["tost90"] else "–",
+                    f"±{num(m['margin'])}",
+                    "–" if m["paper"] is None else num(m["paper"]),
+                    m["verdict"],
+                    m["consistent"],
+                    m["standing"],
+                ]
+                for m in matches
+            ]
+            lines += block(
+                "one_critic", table=table_md(header, rows), level=level, margin=margin, unmatched=unmatched_ddpg(table)
+            )
         every = comps + matches + checks
         judged = [c for c in every if c["n"] >= MIN_SEEDS_FOR_INTERVAL]
         if judged:
-            header = ["env", "difference", *(f"{stats.METRICS[k]} (Welch {level})" for k in stats.METRICS), "direction (final; last 10%; all)"]
-            rows = [[c["env_id"], c["vs"], *(_interval(c, c["welch"][k]) for k in stats.METRICS),
-                     "; ".join(direction(c["welch"][k]) for k in stats.METRICS)] for c in judged]
+            header = [
+                "env",
+                "difference",
+                *(f"{stats.METRICS[k]} (Welch {level})" for k in stats.METRICS),
+                "direction (final; last 10%; all)",
+            ]
+            rows = [
+                [
+                    c["env_id"],
+                    c["vs"],
+                    *(_interval(c, c["welch"][k]) for k in stats.METRICS),
+                    "; ".join(direction(c["welch"][k]) for k in stats.METRICS),
+                ]
+                for c in judged
+            ]
             said = disagreements(every)
-            lines += block("metrics", table=table_md(header, rows), level=level, sparse=sparse_windows(runs),
-                           disagreements="Where they point another way than the final return:\n\n" + "\n".join(said)
-                           if said else "For every judged comparison the three intervals lie on the same side of 0.")
+            lines += block(
+                "metrics",
+                table=table_md(header, rows),
+                level=level,
+                sparse=sparse_windows(runs),
+                disagreements="Where they point another way than the final return:\n\n" + "\n".join(said)
+                if said
+                else "For every judged comparison the three intervals lie on the same side of 0.",
+            )
         asym_rows, nearly = loss_asymmetry(runs, table)
         if asym_rows:
-            lines += block("near_mse", table=table_md(["env", "method", "weights (w_min, w_max)", "EBR median (5th–95th)"],
-                                                      asym_rows), nearly=" ".join(nearly))
+            lines += block(
+                "near_mse",
+                table=table_md(["env", "method", "weights (w_min, w_max)", "EBR median (5th–95th)"], asym_rows),
+                nearly=" ".join(nearly),
+            )
         if checks:
-            header = ["env", "difference", "fp32", "other precision", f"difference (Welch {level})", "90% interval", "margin",
-                      "relative", "verdict"]
-            rows = [[c["env_id"], c["vs"], _fmt(c["fp32"]), _fmt(c["other"]), _interval(c, ref=c["fp32"][0]),
-                     _interval(c, c["tost90"], ref=c["fp32"][0]) if c["tost90"] else "–", f"±{num(c['margin'])}",
-                     f"{c['rel']:+.1%}", c["verdict"]] for c in checks]
-            lines += block("precision", table=table_md(header, rows), margin=margin, level=level,
-                           scope=" ".join(precision_scope(c) for c in checks), untested=untested_bf16(table))
+            header = [
+                "env",
+                "difference",
+                "fp32",
+                "other precision",
+                f"difference (Welch {level})",
+                "90% interval",
+                "margin",
+                "relative",
+                "verdict",
+            ]
+            rows = [
+                [
+                    c["env_id"],
+                    c["vs"],
+                    _fmt(c["fp32"]),
+                    _fmt(c["other"]),
+                    _interval(c, ref=c["fp32"][0]),
+                    _interval(c, c["tost90"], ref=c["fp32"][0]) if c["tost90"] else "–",
+                    f"±{num(c['margin'])}",
+                    f"{c['rel']:+.1%}",
+                    c["verdict"],
+                ]
+                for c in checks
+            ]
+            lines += block(
+                "precision",
+                table=table_md(header, rows),
+                margin=margin,
+                level=level,
+                scope=" ".join(precision_scope(c) for c in checks),
+                untested=untested_bf16(table),
+            )
     kinds = ("curves_", "ebr_", "smse_star_T_", "bias_")  # in the order the section's text names them
     rank = lambda p: next((i for i, k in enumerate(kinds) if p.name.startswith(k)), len(kinds))
-    figures = sorted((report_dir / "figures").glob("*.png"), key=lambda p: (rank(p), p.name)) \
-        if (report_dir / "figures").is_dir() else []
+    figures = (
+        sorted((report_dir / "figures").glob("*.png"), key=lambda p: (rank(p), p.name))
+        if (report_dir / "figures").is_dir()
+        else []
+    )
     if figures:
-        lines += block("curves", band=BAND, report=rel(report_dir / "report.md"),
-                       figures="\n".join(f"![{p.stem}]({rel(p)})" for p in figures))
+        lines += block(
+            "curves",
+            band=BAND,
+            report=rel(report_dir / "report.md"),
+            figures="\n".join(f"![{p.stem}]({rel(p)})" for p in figures),
+        )
     stages = sorted(p for p in results.iterdir() if p.is_dir()) if results.is_dir() else []
     for stage in stages:
         texts = [(stage / name).read_text().strip() for name in ("notes.md", STANDING) if (stage / name).exists()]
         if texts:
             lines += [f"## {stage.name}: notes", "", "\n\n".join(texts), ""]
     if runs is not None and (len(runs.excluded) or runs.unreadable):
-        left = [[r.run_dir, r.why_excluded] for r in runs.excluded.itertuples()] + \
-            [[d, f"damaged: {why}"] for d, why in runs.unreadable]
+        left = [[r.run_dir, r.why_excluded] for r in runs.excluded.itertuples()] + [
+            [d, f"damaged: {why}"] for d, why in runs.unreadable
+        ]
         lines += block("left_out", table=table_md(["run", "why"], left))
     if runs is not None and len(runs.ok):
         lost = lost_rows(runs)
-        lines += block("lost", table=table_md(["run", "resumed at", "had reached", "retrained h", "how known"], lost)
-                       if lost else template()["no_lost"].template + "\n")
-        header = ["run", "seed", "final return", "wall h", "trained h", "retrained h", "stalled h", "env steps/s",
-                  "member-steps/s (pack)", "pack size", "precision", "machine", "asymq commit"]
+        lines += block(
+            "lost",
+            table=table_md(["run", "resumed at", "had reached", "retrained h", "how known"], lost)
+            if lost
+            else template()["no_lost"].template + "\n",
+        )
+        header = [
+            "run",
+            "seed",
+            "final return",
+            "wall h",
+            "trained h",
+            "retrained h",
+            "stalled h",
+            "env steps/s",
+            "member-steps/s (pack)",
+            "pack size",
+            "precision",
+            "machine",
+            "asymq commit",
+        ]
         rows = run_rows(runs)
         emulated = any(AS_FP32 in r[header.index("precision")] for r in rows)
-        lines += block("every_run", table=table_md(header, rows),
-                       emulated=" " + template()["emulated"].template if emulated else "")
+        lines += block(
+            "every_run",
+            table=table_md(header, rows),
+            emulated=" " + template()["emulated"].template if emulated else "",
+        )
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text("\n".join(lines))
     return page
@@ -711,7 +1029,10 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
 def precision_scope(c: dict) -> str:
     """What a parity verdict covers: its row, and how its bf16 runs computed."""
     a = c.get("arithmetic") or {}
-    words = {"native": "recorded with bf16 instructions", "as fp32 products": "as fp32 products (no bf16 instructions)",
-             "not recorded": "on machines whose summaries do not record their bf16 instructions (the run table names "
-                             "them; the stage's notes say what they had)"}
+    words = {
+        "native": "recorded with bf16 instructions",
+        "as fp32 products": "as fp32 products (no bf16 instructions)",
+        "not recorded": "on machines whose summaries do not record their bf16 instructions (the run table names "
+        "them; the stage's notes say what they had)",
+    }
     return f"{c['what']}: " + ", ".join(f"{n} run{'s' if n > 1 else ''} {words[k]}" for k, n in a.items() if n) + "."

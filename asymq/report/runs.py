@@ -7,6 +7,7 @@ sweeps, or rerun with only ``wandb.mode`` changed) one enters the numbers and th
 listed as duplicates. The method label is algo + loss + the loss parameters that tell its groups
 apart (``ddpg+smse(T=3)``).
 """
+
 from __future__ import annotations
 
 import json
@@ -43,8 +44,10 @@ class Runs:
         bad = [(r.run_dir, r.damage) for r in self.runs.itertuples() if isinstance(r.damage, str)] + self.unreadable
         if not bad:
             return None
-        return (f"warning: {len(bad)} run director{'y' if len(bad) == 1 else 'ies'} left out of every number, a file "
-                "damaged: " + "; ".join(f"{d} ({why})" for d, why in bad))
+        return (
+            f"warning: {len(bad)} run director{'y' if len(bad) == 1 else 'ies'} left out of every number, a file "
+            "damaged: " + "; ".join(f"{d} ({why})" for d, why in bad)
+        )
 
     @property
     def ok(self) -> pd.DataFrame:
@@ -64,8 +67,10 @@ class Runs:
         if d.empty:
             return None
         dirs = "; ".join(f"{r.run_dir} (seed {whole(r.seed)}, as {r.duplicate_of})" for r in d.itertuples())
-        return (f"warning: {len(d)} duplicate run director{'y' if len(d) == 1 else 'ies'} (same config and seed "
-                f"as a run counted) left out of the numbers: {dirs}")
+        return (
+            f"warning: {len(d)} duplicate run director{'y' if len(d) == 1 else 'ies'} (same config and seed "
+            f"as a run counted) left out of the numbers: {dirs}"
+        )
 
 
 class ReportInputError(ValueError):
@@ -76,14 +81,19 @@ def find_run_dirs(paths: list[Path]) -> list[Path]:
     """Every folder under ``paths`` (or a path itself) that holds ``.hydra/config.yaml``."""
     missing = [str(p) for p in paths if not p.exists()]
     if missing:
-        raise ReportInputError(f"{', '.join(missing)} does not exist; pass run or sweep directories made by "
-                               "`python -m asymq`.")
-    found = sorted({c.parent.parent for p in paths for c in p.glob("**/.hydra/config.yaml")}
-                   | {p for p in paths if (p / ".hydra" / "config.yaml").exists()})
+        raise ReportInputError(
+            f"{', '.join(missing)} does not exist; pass run or sweep directories made by `python -m asymq`."
+        )
+    found = sorted(
+        {c.parent.parent for p in paths for c in p.glob("**/.hydra/config.yaml")}
+        | {p for p in paths if (p / ".hydra" / "config.yaml").exists()}
+    )
     if not found:
-        raise ReportInputError(f"no run directories (a folder with .hydra/config.yaml and summary.json) under "
-                               f"{', '.join(map(str, paths))}; pass the run or sweep directory that "
-                               "`python -m asymq` wrote.")
+        raise ReportInputError(
+            f"no run directories (a folder with .hydra/config.yaml and summary.json) under "
+            f"{', '.join(map(str, paths))}; pass the run or sweep directory that "
+            "`python -m asymq` wrote."
+        )
     return found
 
 
@@ -156,8 +166,9 @@ def damage(cfg: dict, summary: dict, evals: pd.DataFrame, trains: pd.DataFrame) 
         return f"eval.csv ends at step {whole(last.step)}, summary.json at {whole(summary['step'])}"
     final = summary.get("final_eval_return")
     if final is not None and not math.isclose(float(final), float(last.return_mean), rel_tol=1e-9, abs_tol=1e-9):
-        return (f"eval.csv's last return ({last.return_mean:g}) is not summary.json's final_eval_return "
-                f"({float(final):g})")
+        return (
+            f"eval.csv's last return ({last.return_mean:g}) is not summary.json's final_eval_return ({float(final):g})"
+        )
     return None
 
 
@@ -187,7 +198,9 @@ def _labels(rows: list[dict[str, Any]], configs: list[dict[str, Any]]) -> None:
         by_base.setdefault(f"{r['algo']}+{r['loss']}", []).append(i)
     for base, idx in by_base.items():
         cfgs = [configs[i] for i in idx]
-        loss_keys = sorted({k for c in cfgs for k in c if k.startswith("loss.") and k not in ("loss._target_", "loss.name")})
+        loss_keys = sorted(
+            {k for c in cfgs for k in c if k.startswith("loss.") and k not in ("loss._target_", "loss.name")}
+        )
         shown = [k for k in _varying(cfgs, loss_keys) if k != "loss.T"]
         with_t = rows[idx[0]]["loss"] in T_LOSSES or "loss.T" in _varying(cfgs, ["loss.T"])
         other = sorted({k for c in cfgs for k in c if not k.startswith(("loss.", "env."))})
@@ -217,24 +230,42 @@ def _summary(run_dir: Path) -> tuple[dict[str, Any], str | None]:
 def _load_one(run_dir: Path, i: int) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any], dict[str, Any]]:
     try:
         cfg = OmegaConf.to_container(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), resolve=False)
-        if not isinstance(cfg, dict) or not all(isinstance(cfg.get(k), dict) and "name" in cfg[k] for k in ("algo", "loss", "env")):
+        if not isinstance(cfg, dict) or not all(
+            isinstance(cfg.get(k), dict) and "name" in cfg[k] for k in ("algo", "loss", "env")
+        ):
             raise ValueError("no algo, loss and env")
     except Exception as err:  # noqa: BLE001 - yaml's and OmegaConf's errors have many types
-        raise Damaged(f".hydra/config.yaml does not parse as a run config ({(str(err).splitlines() or [type(err).__name__])[0]})") from None
+        raise Damaged(
+            f".hydra/config.yaml does not parse as a run config ({(str(err).splitlines() or [type(err).__name__])[0]})"
+        ) from None
     flat = {k: v for k, v in flatten(cfg).items() if k.split(".")[0] not in RUNTIME_KEYS}
     s, broken = _summary(run_dir)
     flops = s.get("flops_per_env_step") or {}
     T = cfg.get("loss", {}).get("T")
-    row = {"run": i, "run_dir": str(run_dir), "status": s.get("status"), "error": s.get("error"),
-           "step": s.get("step"), "total_steps": cfg.get("total_steps"), "seed": cfg.get("seed"),
-           "algo": cfg["algo"]["name"], "loss": cfg["loss"]["name"], "env": cfg["env"]["name"],
-           "env_id": cfg["env"].get("id", cfg["env"]["name"]), "env_family": cfg["env"].get("family", ""),
-           "T": float(T) if isinstance(T, (int, float)) else math.nan,
-           "clip": _fmt(cfg["loss"]["clip"]) if "clip" in cfg["loss"] else "", "wall_time_s": s.get("wall_time_s"),
-           "precision": cfg.get("precision", "fp32"),  # configs older than the precision key trained in fp32
-           "eval_episodes": cfg.get("eval_episodes"), "eval_epsilon": cfg["algo"].get("eval_epsilon"),
-           "flops_estimate": flops.get("paper_estimate"), "flops_counted": flops.get("counted_total"),
-           "group": json.dumps(flat, sort_keys=True, default=str), "damage": broken}
+    row = {
+        "run": i,
+        "run_dir": str(run_dir),
+        "status": s.get("status"),
+        "error": s.get("error"),
+        "step": s.get("step"),
+        "total_steps": cfg.get("total_steps"),
+        "seed": cfg.get("seed"),
+        "algo": cfg["algo"]["name"],
+        "loss": cfg["loss"]["name"],
+        "env": cfg["env"]["name"],
+        "env_id": cfg["env"].get("id", cfg["env"]["name"]),
+        "env_family": cfg["env"].get("family", ""),
+        "T": float(T) if isinstance(T, (int, float)) else math.nan,
+        "clip": _fmt(cfg["loss"]["clip"]) if "clip" in cfg["loss"] else "",
+        "wall_time_s": s.get("wall_time_s"),
+        "precision": cfg.get("precision", "fp32"),  # configs older than the precision key trained in fp32
+        "eval_episodes": cfg.get("eval_episodes"),
+        "eval_epsilon": cfg["algo"].get("eval_epsilon"),
+        "flops_estimate": flops.get("paper_estimate"),
+        "flops_counted": flops.get("counted_total"),
+        "group": json.dumps(flat, sort_keys=True, default=str),
+        "damage": broken,
+    }
     return row, flat, cfg, s
 
 
@@ -274,8 +305,10 @@ def load(paths: list[Path]) -> Runs:
         rows.append(row)
         configs.append(flat)
     if not rows:
-        raise ReportInputError("no run directory under " + ", ".join(map(str, paths)) + " has a readable "
-                               ".hydra/config.yaml: " + "; ".join(f"{d} ({why})" for d, why in unreadable))
+        raise ReportInputError(
+            "no run directory under " + ", ".join(map(str, paths)) + " has a readable "
+            ".hydra/config.yaml: " + "; ".join(f"{d} ({why})" for d, why in unreadable)
+        )
     _labels(rows, configs)
     runs = pd.DataFrame(rows)
     ev = _concat(evals, ["run", "step", "return_mean", "time"])
@@ -283,9 +316,13 @@ def load(paths: list[Path]) -> Runs:
     runs["final_return"] = runs.run.map(last["return_mean"]).astype(float)
     runs["included"] = (runs.status == "finished") & runs.final_return.notna() & runs.damage.isna()
     runs["why_excluded"] = [
-        "" if inc else f"damaged: {dmg}" if isinstance(dmg, str) else
-        (f"status {st}" + (f": {err}" if err else "") if st != "finished" else "no evaluation in eval.csv")
-        for inc, st, err, dmg in zip(runs.included, runs.status, runs.error, runs.damage)]
+        ""
+        if inc
+        else f"damaged: {dmg}"
+        if isinstance(dmg, str)
+        else (f"status {st}" + (f": {err}" if err else "") if st != "finished" else "no evaluation in eval.csv")
+        for inc, st, err, dmg in zip(runs.included, runs.status, runs.error, runs.damage)
+    ]
     _drop_duplicates(runs)
     runs["discrete"] = runs.env_family.isin(DISCRETE_FAMILIES)
     return Runs(runs, ev, _concat(trains, ["run", "step"]), _concat(biases, ["run", "step"]), unreadable)
@@ -305,6 +342,7 @@ def _drop_duplicates(runs: pd.DataFrame) -> None:
 
 def with_labels(df: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """Long CSV rows of the included runs, joined with their run's labels (its config T as loss_T)."""
-    keep = runs[runs.included][["run", "env", "env_id", "method", "family", "algo", "loss", "T", "clip", "seed",
-                                "discrete", "group"]].rename(columns={"T": "loss_T"})
+    keep = runs[runs.included][
+        ["run", "env", "env_id", "method", "family", "algo", "loss", "T", "clip", "seed", "discrete", "group"]
+    ].rename(columns={"T": "loss_T"})
     return df.merge(keep, on="run") if len(df) else df.assign(**{c: [] for c in keep.columns if c != "run"})

@@ -8,6 +8,7 @@ seeds fail at similar rates (``benchmarks/interval_coverage.py``; ``tests/test_s
 least 93%). Where one arm has failed seeds and the other none, no interval from 5 seeds covers well
 (Welch 81-84%, the bootstrap 65-81%). It is closed-form, so the page needs no seed for it.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,9 +18,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-LEVEL = 0.95             # the level of every interval on the page
+LEVEL = 0.95  # the level of every interval on the page
 EQUIVALENCE_MARGIN = 0.10  # TOST: equivalent when the 90% interval lies within ±10% of the reference arm's mean
-LAST_FRACTION = 0.10     # "the last 10% of training": the evaluations after 90% of the run's steps
+LAST_FRACTION = 0.10  # "the last 10% of training": the evaluations after 90% of the run's steps
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ def welch(a: np.ndarray, b: np.ndarray, level: float = LEVEL) -> Difference:
     se = math.sqrt(va + vb)
     if se == 0:
         return Difference(diff, diff, diff, level)
-    df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
     half = float(stats.t.ppf(0.5 + level / 2, df)) * se
     return Difference(diff, diff - half, diff + half, level)
 
@@ -92,8 +93,9 @@ def equivalence_verdict(e: Equivalence, reference: str) -> str:
     not shown equivalent. An arm can be both equivalent and, by a small amount, below: then both are said."""
     differs = {1: f"above {reference}", -1: f"below {reference}", 0: ""}[e.at95.side()]
     if e.equivalent:
-        return f"equivalent to {reference} within the margin" + (f", though {differs} (the 95% interval excludes 0)"
-                                                                 if differs else "")
+        return f"equivalent to {reference} within the margin" + (
+            f", though {differs} (the 95% interval excludes 0)" if differs else ""
+        )
     if differs:
         return f"{differs}: the 95% interval excludes 0"
     return "not shown equivalent: the 90% interval reaches past the margin, and the 95% interval holds 0"
@@ -108,9 +110,15 @@ def run_metrics(evals: pd.DataFrame, total_steps: int) -> dict[str, float]:
     if not len(r):
         return {"final": math.nan, "last10": math.nan, "auc": math.nan}
     last = ev.step.to_numpy() > (1 - LAST_FRACTION) * total_steps
-    return {"final": float(r[-1]), "last10": float(r[last].mean()) if last.any() else float(r[-1]),
-            "auc": float(r.mean())}
+    return {
+        "final": float(r[-1]),
+        "last10": float(r[last].mean()) if last.any() else float(r[-1]),
+        "auc": float(r.mean()),
+    }
 
 
-METRICS = {"final": "final return", "last10": f"mean over the last {LAST_FRACTION:.0%} of training",
-           "auc": "mean over all evaluations"}
+METRICS = {
+    "final": "final return",
+    "last10": f"mean over the last {LAST_FRACTION:.0%} of training",
+    "auc": "mean over all evaluations",
+}

@@ -29,6 +29,7 @@ steps) cannot be told from a slow start by the time alone; ``previous_step`` tel
 on. The time lost is a lower bound: what was trained after the last summary write before the
 kill (summary.json is written at each evaluation, every ``eval_every`` steps) is in no file.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -82,8 +83,9 @@ def excess(train: pd.DataFrame, logs: Sequence[pd.DataFrame] = ()) -> pd.DataFra
     seconds = times - start
     per_step = pd.Series(seconds / np.maximum(steps - prev, 1))
     pace = per_step.rolling(2 * WINDOW + 1, center=True, min_periods=1).median().to_numpy()
-    return pd.DataFrame({"prev_step": prev, "step": steps, "seconds": seconds, "pace": pace,
-                         "excess": seconds - (steps - prev) * pace})
+    return pd.DataFrame(
+        {"prev_step": prev, "step": steps, "seconds": seconds, "pace": pace, "excess": seconds - (steps - prev) * pace}
+    )
 
 
 def _resumes(rows: pd.DataFrame, summary: dict) -> dict[int, dict]:

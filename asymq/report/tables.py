@@ -5,6 +5,7 @@ column per method family (algo + loss + parameters other than T); where a family
 in an env, the cell is the best T by mean final return, and says which (the paper: "for SMSE we
 report best performance from a fixed grid-searched temperature").
 """
+
 from __future__ import annotations
 
 import math
@@ -29,20 +30,45 @@ class Table:
 
     def markdown(self) -> str:
         cell = lambda i, j, s: f"**{s}**" if (i, j) in self.bold and s else s
-        lines = [f"**{self.caption}**", "", "| " + " | ".join(self.header) + " |",
-                 "|" + "|".join("---" for _ in self.header) + "|"]
+        lines = [
+            f"**{self.caption}**",
+            "",
+            "| " + " | ".join(self.header) + " |",
+            "|" + "|".join("---" for _ in self.header) + "|",
+        ]
         lines += ["| " + " | ".join(cell(i, j, s) for j, s in enumerate(r)) + " |" for i, r in enumerate(self.rows)]
         return "\n".join(lines) + "\n"
 
     def latex(self) -> str:
-        esc = lambda s: s.replace("\\", "/").replace("&", r"\&").replace("%", r"\%").replace("_", r"\_").replace(
-            "#", r"\#").replace("±", r"$\pm$").replace("*", r"$^*$")
+        esc = lambda s: (
+            s.replace("\\", "/")
+            .replace("&", r"\&")
+            .replace("%", r"\%")
+            .replace("_", r"\_")
+            .replace("#", r"\#")
+            .replace("±", r"$\pm$")
+            .replace("*", r"$^*$")
+        )
         cell = lambda i, j, s: rf"\textbf{{{esc(s)}}}" if (i, j) in self.bold and s else esc(s)
         body = [" & ".join(cell(i, j, s) for j, s in enumerate(r)) + r" \\" for i, r in enumerate(self.rows)]
-        return "\n".join([r"\begin{table}[t]", r"\centering", rf"\caption{{{esc(self.caption)}}}",
-                          rf"\begin{{tabular}}{{l{'r' * (len(self.header) - 1)}}}", r"\toprule",
-                          " & ".join(esc(h) for h in self.header) + r" \\", r"\midrule", *body, r"\bottomrule",
-                          r"\end{tabular}", r"\end{table}"]) + "\n"
+        return (
+            "\n".join(
+                [
+                    r"\begin{table}[t]",
+                    r"\centering",
+                    rf"\caption{{{esc(self.caption)}}}",
+                    rf"\begin{{tabular}}{{l{'r' * (len(self.header) - 1)}}}",
+                    r"\toprule",
+                    " & ".join(esc(h) for h in self.header) + r" \\",
+                    r"\midrule",
+                    *body,
+                    r"\bottomrule",
+                    r"\end{tabular}",
+                    r"\end{table}",
+                ]
+            )
+            + "\n"
+        )
 
 
 def num(x: float, ref: float | None = None) -> str:
@@ -70,10 +96,18 @@ def final_stats(runs: Runs) -> pd.DataFrame:
     """One row per (env, group) of finished runs: n, mean and sample std of the final return."""
     ok = runs.ok
     agg = ok.groupby(["env", "group"], sort=False).agg(
-        env_id=("env_id", "first"), discrete=("discrete", "first"), method=("method", "first"),
-        family=("family", "first"), algo=("algo", "first"), loss=("loss", "first"), T=("T", "first"),
-        n=("final_return", "size"), mean=("final_return", "mean"), std=("final_return", lambda x: x.std(ddof=1)),
-        seeds=("seed", lambda x: sorted(x)))
+        env_id=("env_id", "first"),
+        discrete=("discrete", "first"),
+        method=("method", "first"),
+        family=("family", "first"),
+        algo=("algo", "first"),
+        loss=("loss", "first"),
+        T=("T", "first"),
+        n=("final_return", "size"),
+        mean=("final_return", "mean"),
+        std=("final_return", lambda x: x.std(ddof=1)),
+        seeds=("seed", lambda x: sorted(x)),
+    )
     return agg.reset_index().sort_values(["env", "method"], ignore_index=True)
 
 
@@ -110,8 +144,11 @@ def _env_table(best: pd.DataFrame, name: str, caption: str, t_columns: bool) -> 
                 notes.append(seeds_text(r.n))
             row.append(mean_std(r["mean"], r["std"]) + (f" ({', '.join(notes)})" if notes else ""))
         ranked = g[g.n >= MIN_SEEDS_FOR_INTERVAL]
-        bold |= {(i, 1 + len(t_fams) + j) for j, f in enumerate(fams)
-                 if f in ranked.family.values and by.loc[f, "mean"] == ranked["mean"].max()}
+        bold |= {
+            (i, 1 + len(t_fams) + j)
+            for j, f in enumerate(fams)
+            if f in ranked.family.values and by.loc[f, "mean"] == ranked["mean"].max()
+        }
         rows.append(row)
     return Table(name, caption, header, rows, bold)
 
@@ -120,20 +157,28 @@ def table1(stats: pd.DataFrame) -> Table | None:
     cont = stats[~stats.discrete]
     if cont.empty:
         return None
-    return _env_table(_best_per_family(cont), "table1_final_return",
-                      "Table 1 style: final evaluation return, mean ± std (ddof=1) over seeds; where a method ran "
-                      "several T in an env, its cell is the T with the best mean (named beside it), as the paper's "
-                      f"Table 1 reports the best of its grid; best per env in bold, among cells of {MIN_SEEDS_FOR_INTERVAL} "
-                      "or more seeds", False)
+    return _env_table(
+        _best_per_family(cont),
+        "table1_final_return",
+        "Table 1 style: final evaluation return, mean ± std (ddof=1) over seeds; where a method ran "
+        "several T in an env, its cell is the T with the best mean (named beside it), as the paper's "
+        f"Table 1 reports the best of its grid; best per env in bold, among cells of {MIN_SEEDS_FOR_INTERVAL} "
+        "or more seeds",
+        False,
+    )
 
 
 def table34(stats: pd.DataFrame) -> Table | None:
     disc = stats[stats.discrete]
     if disc.empty:
         return None
-    return _env_table(_best_per_family(disc), "table34_discrete",
-                      "Tables 3–4 style: discrete games, final return mean ± std over seeds at the best T; best in "
-                      f"bold, among cells of {MIN_SEEDS_FOR_INTERVAL} or more seeds", True)
+    return _env_table(
+        _best_per_family(disc),
+        "table34_discrete",
+        "Tables 3–4 style: discrete games, final return mean ± std over seeds at the best T; best in "
+        f"bold, among cells of {MIN_SEEDS_FOR_INTERVAL} or more seeds",
+        True,
+    )
 
 
 def table2(stats: pd.DataFrame) -> Table | None:
@@ -150,19 +195,28 @@ def table2(stats: pd.DataFrame) -> Table | None:
         tried = lambda f: ", ".join(t_text(t) for t in sorted(here[here.family == f]["T"]))
         cell = lambda r, f: f"{t_text(r['T'])} ({mean_std(r['mean'], r['std'])}; T ∈ {{{tried(f)}}})"
         rows.append([env_id, *[cell(by.loc[f], f) if f in by.index else "" for f in fams]])
-    return Table("table2_best_temperature", "Table 2 style: best T per env by mean final return, among T of "
-                 f"{MIN_SEEDS_FOR_INTERVAL} or more seeds where there are any (its return; the T tried)",
-                 ["env", *fams], rows)
+    return Table(
+        "table2_best_temperature",
+        "Table 2 style: best T per env by mean final return, among T of "
+        f"{MIN_SEEDS_FOR_INTERVAL} or more seeds where there are any (its return; the T tried)",
+        ["env", *fams],
+        rows,
+    )
 
 
 def learning_curves(runs: Runs) -> pd.DataFrame:
     """Mean, sample std and count of the evaluation return over seeds at each step, per (env, group)."""
     ev = with_labels(runs.evals, runs.runs)
     if ev.empty:
-        return pd.DataFrame(columns=["env", "env_id", "group", "method", "algo", "discrete", "step", "mean", "std", "n", "time"])
+        return pd.DataFrame(
+            columns=["env", "env_id", "group", "method", "algo", "discrete", "step", "mean", "std", "n", "time"]
+        )
     return ev.groupby(["env", "env_id", "group", "method", "algo", "discrete", "step"], as_index=False).agg(
-        mean=("return_mean", "mean"), std=("return_mean", lambda x: x.std(ddof=1)), n=("return_mean", "size"),
-        time=("time", "mean"))
+        mean=("return_mean", "mean"),
+        std=("return_mean", lambda x: x.std(ddof=1)),
+        n=("return_mean", "size"),
+        time=("time", "mean"),
+    )
 
 
 def table5(runs: Runs) -> Table | None:
@@ -178,13 +232,34 @@ def table5(runs: Runs) -> Table | None:
         members = ok[ok.group == b.group]
         est = (members.flops_estimate * members.total_steps).mean()
         cnt = (members.flops_counted * members.total_steps).mean()
-        rows.append([b.env_id, b.method, mean_std(b["mean"], b["std"]), f"{int(b.step):,}", f"{b.time / 3600:.3g}",
-                     f"{members.wall_time_s.mean() / 3600:.3g}", f"{est:.3g}" if np.isfinite(est) else "–",
-                     f"{cnt:.3g}" if np.isfinite(cnt) else "–"])
-    return Table("table5_compute", "Table 5 style: best mean evaluation return over seeds, steps and wall-clock "
-                 "(hours) to reach it, and FLOPs per run (paper's estimate G·(2·Fwd·M + N·(Fwd + 2·Bwd)) and counted)",
-                 ["env", "method", "best mean return", "steps", "hours to best", "hours total", "FLOPs (estimate)",
-                  "FLOPs (counted)"], rows)
+        rows.append(
+            [
+                b.env_id,
+                b.method,
+                mean_std(b["mean"], b["std"]),
+                f"{int(b.step):,}",
+                f"{b.time / 3600:.3g}",
+                f"{members.wall_time_s.mean() / 3600:.3g}",
+                f"{est:.3g}" if np.isfinite(est) else "–",
+                f"{cnt:.3g}" if np.isfinite(cnt) else "–",
+            ]
+        )
+    return Table(
+        "table5_compute",
+        "Table 5 style: best mean evaluation return over seeds, steps and wall-clock "
+        "(hours) to reach it, and FLOPs per run (paper's estimate G·(2·Fwd·M + N·(Fwd + 2·Bwd)) and counted)",
+        [
+            "env",
+            "method",
+            "best mean return",
+            "steps",
+            "hours to best",
+            "hours total",
+            "FLOPs (estimate)",
+            "FLOPs (counted)",
+        ],
+        rows,
+    )
 
 
 def iqm_stats(runs: Runs, reps: int, seed: int) -> pd.DataFrame:
@@ -192,28 +267,58 @@ def iqm_stats(runs: Runs, reps: int, seed: int) -> pd.DataFrame:
     out = []
     for (env_id, _group), g in runs.ok.groupby(["env_id", "group"], sort=True):
         point, lo, hi = iqm_ci(g.final_return.to_numpy(), reps=reps, seed=seed)
-        out.append({"env_id": env_id, "method": g.method.iloc[0], "n": len(g), "mean": g.final_return.mean(),
-                    "std": g.final_return.std(ddof=1), "iqm": point, "ci_low": lo, "ci_high": hi})
+        out.append(
+            {
+                "env_id": env_id,
+                "method": g.method.iloc[0],
+                "n": len(g),
+                "mean": g.final_return.mean(),
+                "std": g.final_return.std(ddof=1),
+                "iqm": point,
+                "ci_low": lo,
+                "ci_high": hi,
+            }
+        )
     return pd.DataFrame(out).sort_values(["env_id", "method"], ignore_index=True) if out else pd.DataFrame(out)
 
 
 def iqm_table(stats: pd.DataFrame, reps: int) -> Table | None:
     if stats.empty:
         return None
-    rows = [[r.env_id, r.method, str(r.n), mean_std(r.mean, r.std),
-             f"{num(r.iqm)} [{num(r.ci_low, r.iqm)}, {num(r.ci_high, r.iqm)}]" if r.n >= MIN_SEEDS_FOR_INTERVAL
-             else f"{num(r.iqm)} ({seeds_text(r.n)}: no interval)"] for r in stats.itertuples()]
-    return Table("iqm", f"Final return per method: IQM over seeds with a 95% stratified-bootstrap CI ({reps} "
-                 "replicates, percentile method, as rliable)", ["env", "method", "seeds", "mean ± std", "IQM [95% CI]"], rows)
+    rows = [
+        [
+            r.env_id,
+            r.method,
+            str(r.n),
+            mean_std(r.mean, r.std),
+            f"{num(r.iqm)} [{num(r.ci_low, r.iqm)}, {num(r.ci_high, r.iqm)}]"
+            if r.n >= MIN_SEEDS_FOR_INTERVAL
+            else f"{num(r.iqm)} ({seeds_text(r.n)}: no interval)",
+        ]
+        for r in stats.itertuples()
+    ]
+    return Table(
+        "iqm",
+        f"Final return per method: IQM over seeds with a 95% stratified-bootstrap CI ({reps} "
+        "replicates, percentile method, as rliable)",
+        ["env", "method", "seeds", "mean ± std", "IQM [95% CI]"],
+        rows,
+    )
 
 
 def excluded_table(runs: Runs) -> Table | None:
     ex = runs.excluded
     if ex.empty and not runs.unreadable:
         return None
-    rows = [[r.run_dir, r.method, whole(r.seed), str(r.status), f"{whole(r.step)}/{whole(r.total_steps)}",
-             r.why_excluded] for r in ex.itertuples()]
+    rows = [
+        [r.run_dir, r.method, whole(r.seed), str(r.status), f"{whole(r.step)}/{whole(r.total_steps)}", r.why_excluded]
+        for r in ex.itertuples()
+    ]
     rows += [[d, "?", "?", "?", "?", f"damaged: {why}"] for d, why in runs.unreadable]
-    return Table("runs_not_included", "Runs not included in any number (not finished, no evaluation, a file damaged, "
-                 "or a duplicate of a run counted: same config and seed)",
-                 ["run dir", "method", "seed", "status", "step", "why"], rows)
+    return Table(
+        "runs_not_included",
+        "Runs not included in any number (not finished, no evaluation, a file damaged, "
+        "or a duplicate of a run counted: same config and seed)",
+        ["run dir", "method", "seed", "status", "step", "why"],
+        rows,
+    )

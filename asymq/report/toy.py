@@ -10,6 +10,7 @@ With T > 0 a negative δ's step is e^(|δ|/T) times MSE's, so over-estimates shr
 smaller T, and small T pushes them past 0 (the paper: "samples shift from negative TD-error to
 positive TD-error as we lower the temperature").
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,9 +28,9 @@ import pandas as pd
 def landscape(delta: np.ndarray, T: float) -> np.ndarray:
     """Eq 6 per sample (δ²/2 at T = ∞)."""
     if math.isinf(T):
-        return delta ** 2 / 2
+        return delta**2 / 2
     e = np.exp(-delta / T)
-    return -delta * T * e + T ** 2 * (1 - e)
+    return -delta * T * e + T**2 * (1 - e)
 
 
 def gradient(delta: np.ndarray, T: float) -> np.ndarray:
@@ -54,8 +55,9 @@ def _label(T: float) -> str:
     return "T=∞ (MSE)" if math.isinf(T) else f"T={T:g}"
 
 
-def run(out: Path, temperatures: list[float], steps: int = 10, lr: float = 0.1, batch: int = 256,
-        seed: int = 0) -> pd.DataFrame:
+def run(
+    out: Path, temperatures: list[float], steps: int = 10, lr: float = 0.1, batch: int = 256, seed: int = 0
+) -> pd.DataFrame:
     """Write Figs 2a–d and the final TD errors; returns per T the final mean, std, share ≥ 0."""
     out.mkdir(parents=True, exist_ok=True)
     delta0 = initial_td(batch, seed)
@@ -86,10 +88,16 @@ def run(out: Path, temperatures: list[float], steps: int = 10, lr: float = 0.1, 
         final = paths[T][-1]
         mu, sd = final.mean(), max(final.std(), 1e-6)  # the maximum-likelihood Gaussian
         _, _, patches = ax.hist(final, bins=bins, density=True, alpha=0.3, label=_label(T))
-        ax.plot(x, np.exp(-((x - mu) / sd) ** 2 / 2) / (sd * math.sqrt(2 * math.pi)), color=patches[0].get_facecolor()[:3])
+        ax.plot(
+            x, np.exp(-(((x - mu) / sd) ** 2) / 2) / (sd * math.sqrt(2 * math.pi)), color=patches[0].get_facecolor()[:3]
+        )
         rows.append({"T": T, "mean": final.mean(), "std": final.std(), "share_nonnegative": (final >= 0).mean()})
-    ax.set(title=f"Fig 2d: TD errors after {steps} steps (fitted Gaussians)", xlabel="TD error δ (1st–99th percentile)",
-           ylabel="density", xlim=(lo, hi))
+    ax.set(
+        title=f"Fig 2d: TD errors after {steps} steps (fitted Gaussians)",
+        xlabel="TD error δ (1st–99th percentile)",
+        ylabel="density",
+        xlim=(lo, hi),
+    )
     ax.legend(fontsize=8)
     _save(fig, out / "fig2d_final_histograms.png")
 
@@ -119,7 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Fig 2 toy: {args.batch} TD errors from −|N(1, 0.3²)|, {args.steps} steps of lr {args.lr} on Eq 6")
     for r in summary.itertuples():
         print(f"  {_label(r.T):10s} final TD error {r.mean:+.3f} ± {r.std:.3f}, {100 * r.share_nonnegative:3.0f}% ≥ 0")
-    print(f"wrote {args.out}/fig2a_landscape.png, fig2bc_trajectories.png, fig2d_final_histograms.png, fig2_final_td.csv")
+    print(
+        f"wrote {args.out}/fig2a_landscape.png, fig2bc_trajectories.png, fig2d_final_histograms.png, fig2_final_td.csv"
+    )
     return 0
 
 

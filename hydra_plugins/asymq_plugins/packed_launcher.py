@@ -50,9 +50,9 @@ RESPLIT_MIN_LEFT = 0.05  # a pack is re-split only while at least this share of 
 @dataclass
 class PackedLauncherConf:
     _target_: str = "hydra_plugins.asymq_plugins.packed_launcher.PackedLauncher"
-    max_members: int = MAX_MEMBERS     # most members in one population (one process)
-    processes: Optional[int] = None    # packs side by side; null: usable cores // threads
-    resplit: bool = True               # an idle core takes half of a running pack (it checkpoints and resumes)
+    max_members: int = MAX_MEMBERS  # most members in one population (one process)
+    processes: Optional[int] = None  # packs side by side; null: usable cores // threads
+    resplit: bool = True  # an idle core takes half of a running pack (it checkpoints and resumes)
 
 
 ConfigStore.instance().store(group="hydra/launcher", name="packed", node=PackedLauncherConf, provider="asymq")
@@ -76,6 +76,7 @@ except ImportError:  # pragma: no cover
 class Job:
     """One sweep job, composed: its index, overrides, full config (hydra node included, with
     ``hydra.runtime.output_dir`` set to the run directory) and the shape it packs by."""
+
     idx: int
     overrides: List[str]
     config: DictConfig
@@ -92,8 +93,11 @@ def compose_job(hydra_context: HydraContext, master: DictConfig, overrides: Sequ
     saved = HydraConfig.instance().cfg
     HydraConfig.instance().set_config(config)
     try:  # the directory run_job would use (hydra.sweep.dir / hydra.sweep.subdir), fixed now
-        run_dir = os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
-                                               str(OmegaConf.select(config, "hydra.sweep.subdir"))))
+        run_dir = os.path.abspath(
+            os.path.join(
+                str(OmegaConf.select(config, "hydra.sweep.dir")), str(OmegaConf.select(config, "hydra.sweep.subdir"))
+            )
+        )
         with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
             config.hydra.runtime.output_dir = run_dir
     finally:
@@ -164,8 +168,10 @@ def plan(jobs: List[Job], max_members: int, processes: int = 1) -> Tuple[List[Li
             job = next(iter(steps.values()))[0]
             notes.append(f"#{job.idx} runs unpacked: {why_alone(job, [j for j in jobs if j is not job])}")
         if len(steps) > 1:
-            notes.append("jobs of one shape resume from different steps, so they train in separate packs: " + "; ".join(
-                f"{describe(js)} from {'step 0' if s is None else f'step {s}'}" for s, js in steps.items()))
+            notes.append(
+                "jobs of one shape resume from different steps, so they train in separate packs: "
+                + "; ".join(f"{describe(js)} from {'step 0' if s is None else f'step {s}'}" for s, js in steps.items())
+            )
     return packs, notes
 
 
@@ -230,7 +236,9 @@ def _log_to_every_member(jobs: List[Job]) -> List[logging.Handler]:
     configure_log(jobs[0].config.hydra.job_logging, jobs[0].config.hydra.verbose)
     root = logging.getLogger()
     first = [h for h in root.handlers if isinstance(h, logging.FileHandler)]
-    formatter = first[0].formatter if first else logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
+    formatter = (
+        first[0].formatter if first else logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
+    )
     added = []
     for job in jobs[1:]:
         handler = logging.FileHandler(Path(job.run_dir) / f"{job.config.hydra.job.name}.log")
@@ -264,8 +272,12 @@ def run_pack(pack: List[Job]) -> List[JobReturn]:
         try:
             if len(jobs) > 1:
                 log.info("training %d runs as one population: %s", len(jobs), describe(jobs))
-            results = train([Member(task_config(j.config), Path(j.run_dir), list(j.config.hydra.overrides.task),
-                                    j.config.hydra) for j in jobs])
+            results = train(
+                [
+                    Member(task_config(j.config), Path(j.run_dir), list(j.config.hydra.overrides.task), j.config.hydra)
+                    for j in jobs
+                ]
+            )
         except ConfigError as err:  # bad input: every member of the pack fails with the message
             log.error("%s", err)
             results = [_picklable(err)] * len(jobs)
@@ -327,8 +339,11 @@ class PackedLauncher(Launcher):
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         if self.max_members < 1:  # before anything is composed or started
-            print(f"error: hydra.launcher.max_members must be a whole number >= 1 (got {self.max_members}); it is "
-                  "the most runs one process trains as a population.", file=sys.stderr)
+            print(
+                f"error: hydra.launcher.max_members must be a whole number >= 1 (got {self.max_members}); it is "
+                "the most runs one process trains as a population.",
+                file=sys.stderr,
+            )
             sys.exit(2)
         setup_globals()
         assert self.config is not None
@@ -337,8 +352,10 @@ class PackedLauncher(Launcher):
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         threads = int(OmegaConf.select(self.config, "threads", default=1) or 1)
         processes = int(self.processes or max(1, usable_cores() // threads))
-        log.info(f"Packing {len(job_overrides)} jobs (at most {self.max_members} per process, "
-                 f"{processes} process(es) side by side)")
+        log.info(
+            f"Packing {len(job_overrides)} jobs (at most {self.max_members} per process, "
+            f"{processes} process(es) side by side)"
+        )
         jobs = self.compose(job_overrides, initial_job_idx)
         todo, returns = skip_finished(jobs)
         packs, notes = plan(todo, self.max_members, processes)
@@ -407,13 +424,17 @@ class PackedLauncher(Launcher):
                         if conn in stopping and not received and proc.exitcode == 128 + signal.SIGTERM:
                             stopping.remove(conn)
                             for part in split(pack, 2):
-                                log.info(f"pack {numbered}: {describe(part)} ({len(part)} member{'s' * (len(part) > 1)}), "
-                                         f"resuming pack {n}")
+                                log.info(
+                                    f"pack {numbered}: {describe(part)} ({len(part)} member{'s' * (len(part) > 1)}), "
+                                    f"resuming pack {n}"
+                                )
                                 pending.append((numbered, part))
                                 numbered += 1
                             continue
-                        err = RuntimeError(f"the process training pack {n} ({describe(pack)}) exited with "
-                                           f"code {proc.exitcode}; rerun the sweep to resume it")
+                        err = RuntimeError(
+                            f"the process training pack {n} ({describe(pack)}) exited with "
+                            f"code {proc.exitcode}; rerun the sweep to resume it"
+                        )
                         results.update((j.idx, _job_return(j, JobStatus.FAILED, err)) for j in pack)
                     if conn in stopping:
                         stopping.remove(conn)
@@ -456,6 +477,7 @@ def split_due(running: Dict[Any, Tuple[List[Job], float]]) -> Any:
 
 
 if BaseSubmititLauncher is not None:
+
     class PackedSlurmLauncher(BaseSubmititLauncher):
         """Each pack is one SLURM job (a job array per sweep); a requeued job reruns its pack,
         which resumes every member from its checkpoint."""
@@ -485,24 +507,38 @@ if BaseSubmititLauncher is not None:
 
             assert self.config is not None and self.hydra_context is not None
             setup_globals()
-            jobs = [compose_job(self.hydra_context, self.config, o, initial_job_idx + i)
-                    for i, o in enumerate(job_overrides)]
+            jobs = [
+                compose_job(self.hydra_context, self.config, o, initial_job_idx + i)
+                for i, o in enumerate(job_overrides)
+            ]
             todo, returns = skip_finished(jobs)
             packs, notes = plan(todo, self.max_members)
             for note in notes:
                 log.info(note)
-            executor = submitit.AutoExecutor(cluster=self._EXECUTOR, folder=self.params["submitit_folder"],
-                                             slurm_max_num_timeout=self.params.get("max_num_timeout", 0))
+            executor = submitit.AutoExecutor(
+                cluster=self._EXECUTOR,
+                folder=self.params["submitit_folder"],
+                slurm_max_num_timeout=self.params.get("max_num_timeout", 0),
+            )
             base = set(OmegaConf.structured(BaseQueueConf).keys())
-            executor.update_parameters(**{k if k in base else f"{self._EXECUTOR}_{k}": v for k, v in self.params.items()
-                                          if k not in ("submitit_folder", "max_num_timeout")})
+            executor.update_parameters(
+                **{
+                    k if k in base else f"{self._EXECUTOR}_{k}": v
+                    for k, v in self.params.items()
+                    if k not in ("submitit_folder", "max_num_timeout")
+                }
+            )
             sweep_dir = Path(str(self.config.hydra.sweep.dir))
             sweep_dir.mkdir(parents=True, exist_ok=True)
-            log.info(f"Submitit '{self._EXECUTOR}' sweep output dir : {sweep_dir}; {len(jobs)} jobs in "
-                     f"{len(packs)} SLURM job(s) of at most {self.max_members} members")
+            log.info(
+                f"Submitit '{self._EXECUTOR}' sweep output dir : {sweep_dir}; {len(jobs)} jobs in "
+                f"{len(packs)} SLURM job(s) of at most {self.max_members} members"
+            )
             for i, pack in enumerate(packs):
-                log.info(f"\tSLURM job {i}: " + "; ".join(f"#{j.idx} {' '.join(filter_overrides(j.overrides))}"
-                                                         for j in pack))
+                log.info(
+                    f"\tSLURM job {i}: "
+                    + "; ".join(f"#{j.idx} {' '.join(filter_overrides(j.overrides))}" for j in pack)
+                )
             submitted = executor.map_array(self, packs) if packs else []
             for pack, sub in zip(packs, submitted):
                 try:

@@ -50,12 +50,15 @@ def check_jobs(jobs: List[List[str]], arguments: List[str], load: Any) -> Option
     compose), or for a sweep of no jobs; None when every job may start. ``load(overrides)``
     composes a job's config, as the launcher will."""
     if not jobs:
-        return (f"this sweep has no jobs ({' '.join(arguments) or 'no overrides'}): a swept value is empty, as in "
-                "seed=range(1,1); give every swept key at least one value.")
+        return (
+            f"this sweep has no jobs ({' '.join(arguments) or 'no overrides'}): a swept value is empty, as in "
+            "seed=range(1,1); give every swept key at least one value."
+        )
     from omegaconf import open_dict
 
     from asymq.checks import validate  # imports torch: only once a sweep is about to run
     from asymq.config import ConfigError
+
     for i, job in enumerate(jobs):
         try:
             cfg = load(list(job))
@@ -73,8 +76,12 @@ def _as_overrides(entries: Optional[Dict[str, Any]]) -> List[str]:
     return [f"{k}={'null' if v is None else v}" for k, v in (entries or {}).items()]
 
 
-def expand(shared: Optional[Dict[str, Any]], grids: List[Dict[str, Any]], arguments: List[str],
-           parser: Optional[OverridesParser] = None) -> List[List[str]]:
+def expand(
+    shared: Optional[Dict[str, Any]],
+    grids: List[Dict[str, Any]],
+    arguments: List[str],
+    parser: Optional[OverridesParser] = None,
+) -> List[List[str]]:
     """Every job's overrides: each grid's product, the command line winning, duplicates dropped."""
     parser = parser or OverridesParser.create()
     given = parser.parse_overrides(list(arguments))
@@ -92,8 +99,9 @@ def expand(shared: Optional[Dict[str, Any]], grids: List[Dict[str, Any]], argume
 
 
 class UnionSweeper(BasicSweeper):
-    def __init__(self, max_batch_size: Optional[int], params: Optional[Dict[str, str]],
-                 grids: List[Dict[str, Any]]) -> None:
+    def __init__(
+        self, max_batch_size: Optional[int], params: Optional[Dict[str, str]], grids: List[Dict[str, Any]]
+    ) -> None:
         super().__init__(max_batch_size=max_batch_size, params=None)
         self.shared, self.grids = dict(params or {}), [dict(g) for g in grids]
 
@@ -107,7 +115,7 @@ class UnionSweeper(BasicSweeper):
             print(f"error: {sentence}", file=sys.stderr)
             sys.exit(2)
         size = self.max_batch_size or len(jobs) or 1
-        self.overrides = [jobs[i:i + size] for i in range(0, len(jobs), size)]
+        self.overrides = [jobs[i : i + size] for i in range(0, len(jobs), size)]
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
