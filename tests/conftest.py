@@ -1,4 +1,5 @@
 """Shared helpers: compose short pendulum runs and train them in-process or through the CLI."""
+
 from __future__ import annotations
 
 import os
@@ -34,8 +35,9 @@ def short_cfg(*overrides: str):
 def cli(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
     """``python -m asymq args...`` in ``cwd``."""
     env = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
-    return subprocess.run([sys.executable, "-m", "asymq", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "asymq", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def without_timing(path: Path) -> pd.DataFrame:
@@ -57,6 +59,7 @@ def tmp_run(tmp_path: Path) -> Path:
 def wandb_records(run_dir: Path) -> list:
     """The records of a run directory's W&B runs (asymq's own reader of the .wandb files)."""
     from asymq.recorder import wandb_records as read
+
     return read(run_dir)
 
 
@@ -69,8 +72,9 @@ def slurm():
     or reconfigured for the module, stopped afterwards unless it was already up."""
     running = shutil.which("sinfo") and subprocess.run(["sinfo", "-h"], capture_output=True).returncode == 0
     try:
-        out = subprocess.run([str(REPO / "scripts" / "local_slurm.sh"), "start"], capture_output=True, text=True,
-                             timeout=600)
+        out = subprocess.run(
+            [str(REPO / "scripts" / "local_slurm.sh"), "start"], capture_output=True, text=True, timeout=600
+        )
         failed = out.returncode != 0 and f"SLURM could not start here: {(out.stderr or out.stdout).strip()[-300:]}"
     except (OSError, subprocess.TimeoutExpired) as err:
         failed = f"SLURM could not start here: {err}"

@@ -1,4 +1,5 @@
 """Tier 1: networks with the member axis, and each algorithm's critic target on hand-made tensors."""
+
 import math
 
 import numpy as np
@@ -15,15 +16,17 @@ from asymq.losses import MSE
 from asymq.nets import EnsembleLinear, GaussianActor, QEnsemble
 from asymq.build import make_agent
 
-SPEC = EnvSpec((3,), np.dtype("float32"), (2,), np.array([-2.0, -1.0], np.float32), np.array([2.0, 1.0], np.float32),
-               None, 200)
+SPEC = EnvSpec(
+    (3,), np.dtype("float32"), (2,), np.array([-2.0, -1.0], np.float32), np.array([2.0, 1.0], np.float32), None, 200
+)
 CPU = torch.device("cpu")
 
 
 def agent(algo, seeds=(1,)):
     """The agent the trainer would build (asymq.build.make_agent) for ``algo`` with small nets."""
-    return make_agent(compose([f"algo={algo}", "loss=mse", "env=pendulum", "algo.hidden=[32,32]"]), SPEC, MSE(),
-                      list(seeds), CPU)
+    return make_agent(
+        compose([f"algo={algo}", "loss=mse", "env=pendulum", "algo.hidden=[32,32]"]), SPEC, MSE(), list(seeds), CPU
+    )
 
 
 def rewound(agent, fn):
@@ -38,9 +41,13 @@ def batch(E=1, B=8, seed=0):
     """A random batch whose ``discount`` is γ (1 − terminated) with γ = 0.99, as the buffer stores it,
     so a TD target reads y = r + discount · Q'."""
     g = torch.Generator().manual_seed(seed)
-    return Batch(torch.randn(E, B, 3, generator=g), torch.rand(E, B, 2, generator=g) * 2 - 1,
-                 torch.randn(E, B, generator=g), torch.randn(E, B, 3, generator=g),
-                 0.99 * (torch.rand(E, B, generator=g) >= 0.3).float())
+    return Batch(
+        torch.randn(E, B, 3, generator=g),
+        torch.rand(E, B, 2, generator=g) * 2 - 1,
+        torch.randn(E, B, generator=g),
+        torch.randn(E, B, 3, generator=g),
+        0.99 * (torch.rand(E, B, generator=g) >= 0.3).float(),
+    )
 
 
 def test_reduce_critics_on_hand_made_values():
@@ -73,8 +80,9 @@ def test_member_init_does_not_depend_on_mates():
 
 
 def test_gaussian_log_prob_matches_torch_distributions():
-    actor = GaussianActor(1, 3, 2, [16], torch.tensor([2.0, 1.0]), torch.tensor([0.0, 0.0]),
-                          seeding.generators([0], "init"))
+    actor = GaussianActor(
+        1, 3, 2, [16], torch.tensor([2.0, 1.0]), torch.tensor([0.0, 0.0]), seeding.generators([0], "init")
+    )
     obs, noise = torch.randn(1, 6, 3), torch.randn(1, 6, 2)
     action, log_prob = actor.sample(obs, noise)
     mean, log_std = actor(obs)

@@ -1,5 +1,6 @@
 """Estimation bias (paper Algorithm 2): closed-form Q on a hand-made env, returns-to-go, MuJoCo
 state restore, independence from training, the on-trajectory fallback, resume."""
+
 from __future__ import annotations
 
 import gymnasium as gym
@@ -76,9 +77,23 @@ class Oracle(Measured):
 
 
 def meter(horizon, members=1, **bias):
-    cfg = OmegaConf.create({"total_steps": 1000, "env": {"family": "classic", "num_envs": 1}, "bias": {
-        "points": 1, "source": "fresh", "noise": 0.5, "transitions": 300, "pairs": 200, "horizon": horizon,
-        "rollouts": 3, "envs": 16, **bias}})
+    cfg = OmegaConf.create(
+        {
+            "total_steps": 1000,
+            "env": {"family": "classic", "num_envs": 1},
+            "bias": {
+                "points": 1,
+                "source": "fresh",
+                "noise": 0.5,
+                "transitions": 300,
+                "pairs": 200,
+                "horizon": horizon,
+                "rollouts": 3,
+                "envs": 16,
+                **bias,
+            },
+        }
+    )
     return BiasMeter(cfg, list(range(1, members + 1)), make_env=Line, family="classic")
 
 
@@ -98,7 +113,7 @@ def test_normalised_bias_divides_each_pair_by_its_own_return_floored_at_10():
     """REDQ's bias_utils: mean over pairs of (Q_pred − Q_true) / max(|Q_true|, 10); the pooled
     mean(bias) / mean(|Q_true|) stays as bias_over_mean_abs."""
     q_true = np.array([5.0, -20.0, 100.0])
-    q_pred = np.array([[7.0, -10.0, 150.0]])                     # biases 2, 10, 50
+    q_pred = np.array([[7.0, -10.0, 150.0]])  # biases 2, 10, 50
     row = meter(horizon=4)._row(q_pred, q_true, rollouts=1, cost=0.0, sim_steps=0)
     per_pair = np.array([2 / 10, 10 / 20, 50 / 100])
     assert row["normalised_bias"] == pytest.approx(per_pair.mean())
@@ -141,12 +156,15 @@ def test_mujoco_state_restores_the_trajectory(env_id):
     set_state(other, state)
     again = [other.unwrapped.step(a)[:2] for a in actions]
     assert all(np.array_equal(o1, o2) for (o1, _), (o2, _) in zip(first, again))
-    assert first[0][1] == pytest.approx(again[0][1], abs=1e-3) and [r for _, r in first[1:]] == [r for _, r in again[1:]]
+    assert first[0][1] == pytest.approx(again[0][1], abs=1e-3) and [r for _, r in first[1:]] == [
+        r for _, r in again[1:]
+    ]
 
 
 BIAS = ["bias.points=2", "bias.transitions=100", "bias.pairs=30", "bias.horizon=40", "bias.envs=30"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ddpg", "sac_s"])
 def test_measuring_changes_no_training_result(algo, tmp_path):
     """The measurement has its own random streams and envs: train.csv and eval.csv are the same
@@ -162,15 +180,30 @@ def test_measuring_changes_no_training_result(algo, tmp_path):
     assert (df.rollouts == (3 if algo == "sac_s" else 1)).all()
 
 
+@pytest.mark.slow
 def test_games_without_restorable_state_fall_back_to_their_own_play(tmp_path):
-    cfg = compose(["algo=dqn", "env=minatar_breakout", "total_steps=400", "algo.learning_starts=100",
-                   "eval_every=400", "eval_episodes=1", "log_every=200", "checkpoint_every=100000",
-                   "bias.points=1", "bias.transitions=400", "bias.pairs=50", "bias.horizon=20"])
+    cfg = compose(
+        [
+            "algo=dqn",
+            "env=minatar_breakout",
+            "total_steps=400",
+            "algo.learning_starts=100",
+            "eval_every=400",
+            "eval_episodes=1",
+            "log_every=200",
+            "checkpoint_every=100000",
+            "bias.points=1",
+            "bias.transitions=400",
+            "bias.pairs=50",
+            "bias.horizon=20",
+        ]
+    )
     train(population([cfg], [tmp_path / "run"]))
     [row] = pd.read_csv(tmp_path / "run" / "bias.csv").to_dict("records")
     assert row["method"] == "on_trajectory" and 0 < row["pairs"] <= 50 and np.isfinite(row["bias_mean"])
 
 
+@pytest.mark.slow
 def test_replay_source_keeps_its_sample_across_a_resume(tmp_run, monkeypatch):
     """bias.source=replay samples the training transitions; the sample is in the checkpoint, and a
     resumed run writes every bias.csv step once."""
@@ -202,14 +235,20 @@ def test_replay_source_keeps_its_sample_across_a_resume(tmp_run, monkeypatch):
     assert summary(tmp_run)["status"] == "finished"
 
 
-@pytest.mark.parametrize("override, words", [("bias.points=-1", "bias.points must be a whole number >= 0"),
-                                             ("bias.source=buffer", "bias.source must be fresh or replay"),
-                                             ("bias.points=9999", "lower bias.points")])
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("bias.points=-1", "bias.points must be a whole number >= 0"),
+        ("bias.source=buffer", "bias.source must be fresh or replay"),
+        ("bias.points=9999", "lower bias.points"),
+    ],
+)
 def test_bad_bias_settings_fail_with_the_fix(override, words):
     with pytest.raises(ConfigError, match=words):
         validate(short_cfg(override))
 
 
+@pytest.mark.slow
 def test_a_population_member_measures_what_its_lone_run_does(tmp_path):
     """Each member explores, samples and rolls out from its own streams and simulators: its
     bias.csv equals its lone run's (SAC: sampled rollouts)."""
@@ -217,13 +256,25 @@ def test_a_population_member_measures_what_its_lone_run_does(tmp_path):
     train(population(cfgs, [tmp_path / "p0", tmp_path / "p1"]))
     train(population([cfgs[1]], [tmp_path / "lone"]))
     drop = ["time", "cost_s"]
-    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "p1" / "bias.csv").drop(columns=drop),
-                                  pd.read_csv(tmp_path / "lone" / "bias.csv").drop(columns=drop))
+    pd.testing.assert_frame_equal(
+        pd.read_csv(tmp_path / "p1" / "bias.csv").drop(columns=drop),
+        pd.read_csv(tmp_path / "lone" / "bias.csv").drop(columns=drop),
+    )
 
 
 def test_dqn_on_cartpole_restores_the_classic_state(tmp_path):
-    cfg = compose(["algo=dqn", "env=cartpole", "total_steps=600", "algo.learning_starts=200", "eval_every=600",
-                   "eval_episodes=1", "checkpoint_every=100000", *BIAS])
+    cfg = compose(
+        [
+            "algo=dqn",
+            "env=cartpole",
+            "total_steps=600",
+            "algo.learning_starts=200",
+            "eval_every=600",
+            "eval_episodes=1",
+            "checkpoint_every=100000",
+            *BIAS,
+        ]
+    )
     train(population([cfg], [tmp_path / "run"]))
     df = pd.read_csv(tmp_path / "run" / "bias.csv")
     assert (df.method == "restore").all() and (df.rollouts == 1).all() and (df.q_true_mean > 0).all()

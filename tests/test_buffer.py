@@ -1,5 +1,6 @@
 """Tier 1: replay-buffer semantics (termination vs truncation, episode boundaries, wrap-around,
 member independence, memory)."""
+
 import numpy as np
 import pytest
 import torch
@@ -61,9 +62,9 @@ def test_termination_does_not_bootstrap_truncation_does():
     last = {0: 3, 1: 4, 2: 2}
     ends = np.array([nxt[i, 1] == last[int(obs[i, 0])] for i in range(len(obs))])
     kinds = np.array([int(o) for o in obs[:, 0]])
-    assert (term[ends & (kinds != 1)] == 1).all()           # terminations: no bootstrap
-    assert (term[ends & (kinds == 1)] == 0).all()           # truncation: bootstraps ...
-    assert (nxt[ends & (kinds == 1), 1] == 4).all()         # ... from the true final observation
+    assert (term[ends & (kinds != 1)] == 1).all()  # terminations: no bootstrap
+    assert (term[ends & (kinds == 1)] == 0).all()  # truncation: bootstraps ...
+    assert (nxt[ends & (kinds == 1), 1] == 4).all()  # ... from the true final observation
     assert (term[~ends] == 0).all()
     assert set(kinds) == {0, 1, 2}
 
@@ -115,8 +116,14 @@ def test_resume_start_cuts_the_episode_without_joining():
     fill(buffer, [(3, "term"), (4, "trunc")])
     n = len(buffer)
     buffer.start(np.array([[99.0, 0.0]]))  # as after a resume: a new episode begins
-    buffer.add(np.array([[99000.0]]), np.array([1.0]), np.array([False]), np.array([[99.0, 1.0]]),
-               np.array([False]), np.array([[0.0, 0.0]]))
+    buffer.add(
+        np.array([[99000.0]]),
+        np.array([1.0]),
+        np.array([False]),
+        np.array([[99.0, 1.0]]),
+        np.array([False]),
+        np.array([[0.0, 0.0]]),
+    )
     assert len(buffer) == n + 1
     check_transitions(buffer.sample(500, gens(5), 0.99))
 
@@ -163,8 +170,10 @@ def n_step_targets(buffer, gamma, n_step, draws=4096):
     """Every stored transition's n-step target, keyed by its observation (unique here): (reward sum,
     discount, observation bootstrapped from), read off one batch large enough to draw them all."""
     b = buffer.sample(draws, gens(0), gamma, n_step)
-    return {tuple(b.obs[0, i].tolist()): (float(b.reward[0, i]), float(b.discount[0, i]), tuple(b.next_obs[0, i].tolist()))
-            for i in range(draws)}
+    return {
+        tuple(b.obs[0, i].tolist()): (float(b.reward[0, i]), float(b.discount[0, i]), tuple(b.next_obs[0, i].tolist()))
+        for i in range(draws)
+    }
 
 
 def test_resume_cut_ends_the_episode_for_n_step_returns(tmp_path):
@@ -173,9 +182,16 @@ def test_resume_cut_ends_the_episode_for_n_step_returns(tmp_path):
     through the trainer's path: member_state into a checkpoint file, a new buffer, load, start.
     (Unfixed, the last two sums ran on through a stale row of 7 into the new episode's 100:
     R = 3.25 and 29.5 instead of 1.5 and 1.)"""
+
     def step(buffer, reward, next_obs, done=False, reset_obs=0.0):
-        buffer.add(np.zeros((1, 1)), np.array([reward]), np.array([False]), np.array([[next_obs]]),
-                   np.array([done]), np.array([[reset_obs]]))
+        buffer.add(
+            np.zeros((1, 1)),
+            np.array([reward]),
+            np.array([False]),
+            np.array([[next_obs]]),
+            np.array([done]),
+            np.array([[reset_obs]]),
+        )
 
     old = ReplayBuffer(1, 8, (1,), (1,), CPU)  # 8 rows: the ring wraps, rows keep stale rewards
     old.start(np.array([[0.0]]))

@@ -1,6 +1,7 @@
 """The results campaign runner (python -m asymq.campaign) on its tiny stage: it survives SIGKILL,
 skips finished runs, copies their small files into results/, and a fresh machine trains nothing
 that results/ already holds."""
+
 from __future__ import annotations
 
 import os
@@ -32,8 +33,15 @@ def env(tmp_path: Path) -> dict:
 
 def start(tmp_path: Path, *args: str, stderr: int = subprocess.PIPE) -> subprocess.Popen:
     """The runner in a session of its own, so that ``kill_group`` reaches its sweep and packs too."""
-    return subprocess.Popen(runner(tmp_path, *args), cwd=tmp_path, env=env(tmp_path), start_new_session=True,
-                            stdout=subprocess.PIPE, stderr=stderr, text=True)
+    return subprocess.Popen(
+        runner(tmp_path, *args),
+        cwd=tmp_path,
+        env=env(tmp_path),
+        start_new_session=True,
+        stdout=subprocess.PIPE,
+        stderr=stderr,
+        text=True,
+    )
 
 
 def kill_group(proc: subprocess.Popen) -> None:
@@ -59,8 +67,9 @@ def at_first_checkpoint(tmp_path: Path) -> subprocess.Popen:
     proc, stage = start(tmp_path, "tiny", stderr=subprocess.STDOUT), tmp_path / "campaign" / "tiny"
     deadline = time.time() + 300
     try:
-        while not any((summary(d) if (d / "summary.json").exists() else {}).get("checkpoint_step")
-                      for d in stage.glob("*/")):
+        while not any(
+            (summary(d) if (d / "summary.json").exists() else {}).get("checkpoint_step") for d in stage.glob("*/")
+        ):
             assert proc.poll() is None and time.time() < deadline
             time.sleep(0.2)
     except BaseException:
@@ -73,7 +82,12 @@ def csv_bytes(root: Path) -> dict:
     return {p: p.read_bytes() for p in sorted(root.rglob("*.csv"))}
 
 
-@pytest.mark.parametrize("stage", campaign.stages())
+FAST_STAGES = ("tiny", "stage1", "stage2", "stage3")  # the fast tier's share; the full tier composes every stage
+
+
+@pytest.mark.parametrize(
+    "stage", [s if s in FAST_STAGES else pytest.param(s, marks=pytest.mark.slow) for s in campaign.stages()]
+)
 def test_every_stage_composes_into_valid_runs_outside_the_work_tree(stage, tmp_path, monkeypatch):
     monkeypatch.setenv("ASYMQ_CAMPAIGN_DIR", str(tmp_path))
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
@@ -88,6 +102,7 @@ def test_every_stage_composes_into_valid_runs_outside_the_work_tree(stage, tmp_p
         validate(compose([f"campaign={stage}", *[f"{k}={str(v).split(',')[0]}" for k, v in params.items()]]))
 
 
+@pytest.mark.slow
 def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tmp_path):
     proc = at_first_checkpoint(tmp_path)
     kill_group(proc)  # the machine goes away: runner, sweep and packs at once
@@ -129,13 +144,18 @@ def test_the_runner_resumes_after_sigkill_skips_finished_runs_and_copies_them(tm
 
     # a fresh machine: the campaign dir is gone, results/ (committed) holds the finished runs
     import shutil
+
     shutil.rmtree(tmp_path / "campaign")
     fresh = call(tmp_path, "tiny", timeout=300)
-    assert fresh.returncode == 0 and "restored 4 finished runs" in fresh.stdout and "4 finished (skipped)" in fresh.stdout
-    assert {p.relative_to(stage): b for p, b in csv_bytes(stage).items()} == \
-        {p.relative_to(stage): b for p, b in before.items()}
+    assert (
+        fresh.returncode == 0 and "restored 4 finished runs" in fresh.stdout and "4 finished (skipped)" in fresh.stdout
+    )
+    assert {p.relative_to(stage): b for p, b in csv_bytes(stage).items()} == {
+        p.relative_to(stage): b for p, b in before.items()
+    }
 
 
+@pytest.mark.slow
 def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_standing(tmp_path):
     """``kill -- -PGID`` (or Ctrl-C) reaches runner, sweep and packs at once: the runs checkpoint, and the
     runner outlives the signal to write results/<stage>/standing.md."""
@@ -148,9 +168,11 @@ def test_sigterm_to_the_runners_process_group_checkpoints_every_run_and_writes_s
     assert proc.returncode != 0 and "(sweep exit status" in out, out[-3000:]
     # each stopped pack names the runner's command, which also collects, not its own sweep's
     lines = [line for line in out.splitlines() if "resume with: " in line]
-    assert lines and all(line.split("resume with: ")[1].startswith(f"cd {tmp_path} && ") and
-                         line.endswith(f"python -m asymq.campaign tiny --results {tmp_path / 'results'}")
-                         for line in lines), out[-3000:]
+    assert lines and all(
+        line.split("resume with: ")[1].startswith(f"cd {tmp_path} && ")
+        and line.endswith(f"python -m asymq.campaign tiny --results {tmp_path / 'results'}")
+        for line in lines
+    ), out[-3000:]
     written = (tmp_path / "results" / "tiny" / "standing.md").read_text()
     rows = [line for line in written.splitlines() if line.startswith("| algo=")]
     assert rows and len(rows) == len(list(stage.glob("*/.hydra")))  # one per run dir
@@ -224,15 +246,22 @@ def test_the_command_line_selects_planned_runs_and_never_makes_new_ones():
     assert sorted({(r["loss"], r.get("loss.T")) for r in runs}) == [("mse", None), ("smse", "3")]
     seed3, _ = campaign.select("stage1", ["seed=3"])
     assert sorted(",".join(sorted(job)) for job in seed3) == [
-        "algo=ddpg,env=hopper,loss.T=3,loss=smse,seed=3", "algo=ddpg,env=hopper,loss=mse,seed=3"]
-    assert campaign.select("stage4", ["hydra.launcher.max_members=1"]) == (campaign.planned("stage4"),
-                                                                          ["hydra.launcher.max_members=1"])
+        "algo=ddpg,env=hopper,loss.T=3,loss=smse,seed=3",
+        "algo=ddpg,env=hopper,loss=mse,seed=3",
+    ]
+    assert campaign.select("stage4", ["hydra.launcher.max_members=1"]) == (
+        campaign.planned("stage4"),
+        ["hydra.launcher.max_members=1"],
+    )
     for stage in campaign.stages():  # the sweep, given the selection as grids, runs exactly those jobs
         jobs, _ = campaign.select(stage, ["seed=1,2"])
         grids = OverridesParser.create().parse_overrides([campaign.as_grids(jobs)])[0].value()
         assert expand({}, grids, []) == jobs
-    with pytest.raises(ValueError, match=r"campaign stage4 has no run with seed=6 \(its runs have seed in "
-                                         r"\{1, 2, 3, 4, 5\}\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"campaign stage4 has no run with seed=6 \(its runs have seed in "
+        r"\{1, 2, 3, 4, 5\}\)",
+    ):
         campaign.select("stage4", ["seed=6"])
 
 
@@ -242,8 +271,13 @@ def test_a_value_outside_the_plan_is_refused_before_anything_starts(tmp_path):
     assert not (tmp_path / "campaign").exists() and not (tmp_path / "results").exists()
 
 
+@pytest.mark.slow
 def test_a_selected_run_trains_alone_under_its_planned_name(tmp_path):
     out = call(tmp_path, "tiny", "seed=2", "loss=mse", timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert [d.name for d in campaign.run_dirs(tmp_path / "campaign" / "tiny")] == ["algo=ddpg,env=pendulum,loss=mse,seed=2"]
-    assert [d.name for d in campaign.run_dirs(tmp_path / "results" / "tiny")] == ["algo=ddpg,env=pendulum,loss=mse,seed=2"]
+    assert [d.name for d in campaign.run_dirs(tmp_path / "campaign" / "tiny")] == [
+        "algo=ddpg,env=pendulum,loss=mse,seed=2"
+    ]
+    assert [d.name for d in campaign.run_dirs(tmp_path / "results" / "tiny")] == [
+        "algo=ddpg,env=pendulum,loss=mse,seed=2"
+    ]

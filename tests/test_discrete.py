@@ -1,5 +1,6 @@
 """DQN and DoubleDQN: targets, n-step returns, stacked frames stored once, the Atari and MinAtar
 pipelines, fractional update ratios, CartPole learning, and every algo × loss on MinAtar and Atari."""
+
 from __future__ import annotations
 
 import math
@@ -48,8 +49,13 @@ class Fixed(nn.Module):
 
 def test_dqn_takes_the_target_max_doubledqn_the_online_argmax():
     online, target = [[2.0, 0.0, 9.0], [1.0, 7.0, 0.0]], [[1.0, 5.0, 3.0], [4.0, 2.0, 6.0]]
-    batch = Batch(torch.zeros(1, 2, 4), torch.zeros(1, 2, dtype=torch.long), torch.tensor([[1.0, 0.5]]),
-                  torch.zeros(1, 2, 4), torch.tensor([[0.9, 0.0]]))
+    batch = Batch(
+        torch.zeros(1, 2, 4),
+        torch.zeros(1, 2, dtype=torch.long),
+        torch.tensor([[1.0, 0.5]]),
+        torch.zeros(1, 2, 4),
+        torch.tensor([[0.9, 0.0]]),
+    )
     for kind, expected in (("max", [1 + 0.9 * 5, 0.5]), ("double", [1 + 0.9 * 3, 0.5])):
         a = dqn(kind)
         a.critic, a.critic_target = Fixed(online), Fixed(target)
@@ -82,8 +88,14 @@ def episode_buffer(episodes, capacity=100, frame_stack=1):
     for ep, (length, end) in enumerate(episodes):
         for t in range(length):
             last = t == length - 1
-            buffer.add(np.array([t]), np.array([2.0**t]), np.array([last and end == "term"]), obs(ep, t + 1),
-                       np.array([last]), obs(ep + 1, 0))
+            buffer.add(
+                np.array([t]),
+                np.array([2.0**t]),
+                np.array([last and end == "term"]),
+                obs(ep, t + 1),
+                np.array([last]),
+                obs(ep + 1, 0),
+            )
     return buffer
 
 
@@ -92,8 +104,11 @@ def all_transitions(buffer, n_step):
     out = {}
     for i in range(batch.obs.shape[1]):
         ep, t = batch.obs[0, i].reshape(-1, 2)[-1].tolist()
-        out[(int(ep), int(t))] = (batch.reward[0, i].item(), batch.discount[0, i].item(),
-                                  *batch.next_obs[0, i].reshape(-1, 2)[-1].tolist())
+        out[(int(ep), int(t))] = (
+            batch.reward[0, i].item(),
+            batch.discount[0, i].item(),
+            *batch.next_obs[0, i].reshape(-1, 2)[-1].tolist(),
+        )
     return out
 
 
@@ -111,8 +126,9 @@ def test_n_step_returns_stop_at_termination_and_truncation():
     assert got[(1, 3)] == pytest.approx((8, g, 1, 4))
     # the newest data cut the window short: bootstrap from the latest observation
     open_ended = episode_buffer([(5, "term")])
-    open_ended.add(np.array([0]), np.array([1.0]), np.array([False]), np.array([[1, 1]]), np.array([False]),
-                   np.array([[2, 0]]))  # episode 1 has begun: one step so far
+    open_ended.add(
+        np.array([0]), np.array([1.0]), np.array([False]), np.array([[1, 1]]), np.array([False]), np.array([[2, 0]])
+    )  # episode 1 has begun: one step so far
     assert all_transitions(open_ended, n_step=3)[(1, 0)] == pytest.approx((1, g, 1, 1))
 
 
@@ -135,8 +151,7 @@ def test_stacked_frames_are_stored_once_and_rebuilt_with_reset_padding():
         nxt = stacked(False)
         stacks[int(obs[0, -1, 0, 0])] = (obs[0], nxt[0])
         reset = stacked(True) if end else None
-        buffer.add(np.array([t % 4]), np.array([1.0]), np.array([end]), nxt, np.array([end]),
-                   reset if end else nxt)
+        buffer.add(np.array([t % 4]), np.array([1.0]), np.array([end]), nxt, np.array([end]), reset if end else nxt)
         obs = reset if end else nxt
     batch = buffer.sample(500, [torch.Generator().manual_seed(1)], GAMMA)
     assert batch.obs.shape == (1, 500, 4, 84, 84) and batch.obs.dtype == torch.uint8
@@ -176,8 +191,11 @@ def test_atari_pipeline_frames_lives_and_rewards():
     while hasattr(wrapper, "env"):
         names.append(type(wrapper).__name__)
         wrapper = wrapper.env
-    assert names[:5] == ["FrameStackObservation", "TransformReward", "FireReset", "EpisodicLife",
-                         "RecordEpisodeStatistics"] and "AtariPreprocessing" in names
+    assert (
+        names[:5]
+        == ["FrameStackObservation", "TransformReward", "FireReset", "EpisodicLife", "RecordEpisodeStatistics"]
+        and "AtariPreprocessing" in names
+    )
     evaluation = envs.make(compose(["algo=dqn", "env=atari_space_invaders"]).env, train=False)
     evaluation.reset(seed=0)
     seen = set()
@@ -203,17 +221,43 @@ def test_minatar_observations_and_seaquest_cap():
 
 
 def test_paper_temperatures_and_family_defaults():
-    for env, T in (("minatar_asterix", 1), ("minatar_breakout", 20), ("atari_riverraid", 100), ("atari_beam_rider", 20)):
+    for env, T in (
+        ("minatar_asterix", 1),
+        ("minatar_breakout", 20),
+        ("atari_riverraid", 100),
+        ("atari_beam_rider", 20),
+    ):
         assert compose(["algo=dqn", "loss=smse", f"env={env}"]).loss.T == T
     assert compose(["algo=dqn", "loss=smse", "env=atari_breakout", "loss.T=5"]).loss.T == 5
     m, a = compose(["algo=dqn", "env=minatar_breakout"]), compose(["algo=double_dqn", "env=atari_breakout"])
-    assert (m.algo.optimizer, m.algo.lr, m.algo.learning_starts, m.algo.target_every, m.algo.n_step) == \
-        ("rmsprop", 2.5e-4, 5000, 1000, 1)
-    assert (m.total_steps, m.algo.buffer_size, m.algo.eps_end, m.algo.eps_decay_begin) == (5_000_000, 100_000, 0.1, 5000)
-    assert (a.algo.target, a.algo.optimizer, a.algo.lr, a.algo.n_step, a.algo.target_every, a.algo.utd) == \
-        ("double", "adam", 1e-4, 3, 500, 0.1)
-    assert (a.env.num_envs, a.total_steps, a.algo.eps_end, a.algo.eps_decay_steps, a.env.eval_epsilon) == \
-        (10, 10_000_000, 0.05, 1_000_000, 0.005)
+    assert (m.algo.optimizer, m.algo.lr, m.algo.learning_starts, m.algo.target_every, m.algo.n_step) == (
+        "rmsprop",
+        2.5e-4,
+        5000,
+        1000,
+        1,
+    )
+    assert (m.total_steps, m.algo.buffer_size, m.algo.eps_end, m.algo.eps_decay_begin) == (
+        5_000_000,
+        100_000,
+        0.1,
+        5000,
+    )
+    assert (a.algo.target, a.algo.optimizer, a.algo.lr, a.algo.n_step, a.algo.target_every, a.algo.utd) == (
+        "double",
+        "adam",
+        1e-4,
+        3,
+        500,
+        0.1,
+    )
+    assert (a.env.num_envs, a.total_steps, a.algo.eps_end, a.algo.eps_decay_steps, a.env.eval_epsilon) == (
+        10,
+        10_000_000,
+        0.05,
+        1_000_000,
+        0.005,
+    )
     assert compose(["algo=dqn", "env=minatar_breakout", "algo.lr=1e-3"]).algo.lr == 1e-3
     # evaluation as the code the paper ran: Tianshou tests 10 episodes per 100k-step epoch on raw frames;
     # CleanRL's DQN (MinAtar) evaluates 10 episodes at ε = 0.05
@@ -222,12 +266,15 @@ def test_paper_temperatures_and_family_defaults():
     assert compose(["env=hopper"]).eval_every == 5000
 
 
-@pytest.mark.parametrize("overrides, words", [
-    (["algo=dqn", "env=hopper"], "algo=dqn needs discrete actions but env=hopper has continuous ones"),
-    (["algo=td3", "env=atari_breakout"], "the discrete algos (double_dqn, dqn) fit atari_*, cartpole, minatar_*"),
-    (["algo=dqn", "env=atari_breakout", "total_steps=1205"], "must be a multiple of env.num_envs (10)"),
-    (["algo=dqn", "env=cartpole", "algo.target=min"], "algo.target must be one of max, double"),
-])
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        (["algo=dqn", "env=hopper"], "algo=dqn needs discrete actions but env=hopper has continuous ones"),
+        (["algo=td3", "env=atari_breakout"], "the discrete algos (double_dqn, dqn) fit atari_*, cartpole, minatar_*"),
+        (["algo=dqn", "env=atari_breakout", "total_steps=1205"], "must be a multiple of env.num_envs (10)"),
+        (["algo=dqn", "env=cartpole", "algo.target=min"], "algo.target must be one of max, double"),
+    ],
+)
 def test_bad_discrete_settings_name_the_fix(overrides, words):
     with pytest.raises(ConfigError, match=words.replace("(", r"\(").replace(")", r"\)").replace("*", r"\*")):
         validate(compose(overrides))
@@ -237,36 +284,87 @@ def test_fractional_updates_per_env_step_over_several_envs(tmp_run, monkeypatch)
     counts = []
     original = DQNAgent.critic_step
     monkeypatch.setattr(DQNAgent, "critic_step", lambda self, b, step: counts.append(step) or original(self, b, step))
-    cfg = compose(["algo=dqn", "env=cartpole", "env.num_envs=4", "algo.utd=0.1", "total_steps=1000",
-                   "algo.learning_starts=200", "eval_every=1000", "eval_episodes=1", "log_every=100"])
+    cfg = compose(
+        [
+            "algo=dqn",
+            "env=cartpole",
+            "env.num_envs=4",
+            "algo.utd=0.1",
+            "total_steps=1000",
+            "algo.learning_starts=200",
+            "eval_every=1000",
+            "eval_episodes=1",
+            "log_every=100",
+        ]
+    )
     train(population([cfg], [tmp_run]))
     assert len(counts) == pytest.approx((1000 - 204) * 0.1, abs=1)  # 1 update per 10 env steps over 4 envs
     df = pd.read_csv(tmp_run / "train.csv")
     assert list(df.step) == list(range(100, 1001, 100))
 
 
+@pytest.mark.slow
 def test_dqn_learns_cartpole(tmp_run):
     """DQN+MSE (CleanRL's CartPole settings, shortened: learning_starts 1000, ε decay over 8000
     steps, 1 update per 4 steps) passes the 'solved' bar of 195 within 20,000 steps: its best
-    evaluation (every 5000 steps, 5 episodes; one run here went 50, 293, 300, 314)."""
-    cfg = compose(["algo=dqn", "loss=mse", "env=cartpole", "total_steps=20000", "algo.learning_starts=1000",
-                   "algo.eps_decay_steps=8000", "algo.utd=0.25", "eval_every=5000", "eval_episodes=5"])
+    evaluation (every 5000 steps, 5 episodes; seed 1 scores 50, 293, 300, 314)."""
+    cfg = compose(
+        [
+            "algo=dqn",
+            "loss=mse",
+            "env=cartpole",
+            "total_steps=20000",
+            "algo.learning_starts=1000",
+            "algo.eps_decay_steps=8000",
+            "algo.utd=0.25",
+            "eval_every=5000",
+            "eval_episodes=5",
+        ]
+    )
     train(population([cfg], [tmp_run]))
     best = summary(tmp_run)["best_eval_return"]
     assert best > 195, f"DQN reached only {best:.0f}"
 
 
-SMOKE = {"minatar_breakout": ["total_steps=600", "algo.learning_starts=300"],
-         "atari_breakout": ["env.num_envs=2", "total_steps=200", "algo.learning_starts=100", "algo.batch_size=8",
-                            "env.max_episode_steps=2000"]}
+SMOKE = {
+    "minatar_breakout": ["total_steps=600", "algo.learning_starts=300"],
+    "atari_breakout": [
+        "env.num_envs=2",
+        "total_steps=200",
+        "algo.learning_starts=100",
+        "algo.batch_size=8",
+        "env.max_episode_steps=2000",
+    ],
+}
 
 
-@pytest.mark.parametrize("loss", ["mse", "smse", "smse_star", "l1", "l2"])
-@pytest.mark.parametrize("algo", ["dqn", "double_dqn"])
-@pytest.mark.parametrize("env", sorted(SMOKE))
+FAST_SMOKE = {("minatar_breakout", "dqn", "smse"), ("atari_breakout", "double_dqn", "l2")}  # one run a pipeline
+
+
+@pytest.mark.parametrize(
+    "env, algo, loss",
+    [
+        c if c in FAST_SMOKE else pytest.param(*c, marks=pytest.mark.slow)
+        for c in (
+            (e, a, loss)
+            for e in sorted(SMOKE)
+            for a in ("dqn", "double_dqn")
+            for loss in ("mse", "smse", "smse_star", "l1", "l2")
+        )
+    ],
+)
 def test_every_discrete_algo_and_loss_runs(env, algo, loss, tmp_run):
-    cfg = compose([f"algo={algo}", f"loss={loss}", f"env={env}", *SMOKE[env], "eval_every=100000",
-                   "eval_episodes=1", "log_every=100"])
+    cfg = compose(
+        [
+            f"algo={algo}",
+            f"loss={loss}",
+            f"env={env}",
+            *SMOKE[env],
+            "eval_every=100000",
+            "eval_episodes=1",
+            "log_every=100",
+        ]
+    )
     [final] = train(population([cfg], [tmp_run]))
     s = summary(tmp_run)
     assert final is not None and math.isfinite(final) and s["status"] == "finished"
@@ -305,8 +403,8 @@ def test_fire_reset_presses_fire_once_after_each_reset():
 def test_a_conv_population_member_is_its_lone_network_bit_for_bit(torso, shape, precision):
     """Member 1 of a 3-member Q-network computes what its lone network computes, forward and
     backward, to the bit: each member convolves alone. (One grouped convolution over the members
-    takes other kernels: at fp32 MinAtar's outputs differed by 3e-8, the Nature CNN's by 3e-6; the
-    bf16 cases matched even so on the AMD EPYC, which emulates bf16.)"""
+    would take other kernels: at fp32 MinAtar's outputs differ then by 3e-8, the Nature CNN's by
+    3e-6; at bf16, emulated on the AMD EPYC, they match even so.)"""
     torch.manual_seed(0)
     pop = QNetwork(3, shape, 6, torso, [], [torch.Generator().manual_seed(s) for s in (1, 2, 3)])
     lone = QNetwork(1, shape, 6, torso, [], [torch.Generator().manual_seed(2)])
@@ -316,29 +414,48 @@ def test_a_conv_population_member_is_its_lone_network_bit_for_bit(torso, shape, 
     if precision == "bf16":
         set_precision(pop, "bf16")
         set_precision(lone, "bf16")
-    obs = torch.rand(3, 16, *shape) > 0.7 if torso == "minatar" else torch.randint(0, 256, (3, 16, *shape),
-                                                                                    dtype=torch.uint8)
+    obs = (
+        torch.rand(3, 16, *shape) > 0.7
+        if torso == "minatar"
+        else torch.randint(0, 256, (3, 16, *shape), dtype=torch.uint8)
+    )
     q_pop, q_lone = pop(obs), lone(obs[1:2])
-    (q_pop ** 2).sum().backward()
-    (q_lone ** 2).sum().backward()
+    (q_pop**2).sum().backward()
+    (q_lone**2).sum().backward()
     assert torch.equal(q_pop[1:2], q_lone)
     for (name, p), q in zip(pop.named_parameters(), lone.parameters()):
         assert torch.equal(p.grad[1:2], q.grad), name
     assert not torch.equal(q_pop[0], q_pop[1])  # the members do differ
 
 
+@pytest.mark.slow
 def test_packed_minatar_dqn_member_matches_its_lone_run(tmp_path):
     """End to end on MinAtar (conv torso, RMSprop): a member of a population of two, differing in
     seed and T, writes its lone run's train.csv, eval.csv and weights exactly."""
+
     def cfg(seed, T):
-        return compose(["algo=dqn", "env=minatar_breakout", "loss=smse", f"loss.T={T}", f"seed={seed}",
-                        "total_steps=800", "algo.learning_starts=300", "eval_every=400", "eval_episodes=2",
-                        "log_every=200", "device=cpu"])
+        return compose(
+            [
+                "algo=dqn",
+                "env=minatar_breakout",
+                "loss=smse",
+                f"loss.T={T}",
+                f"seed={seed}",
+                "total_steps=800",
+                "algo.learning_starts=300",
+                "eval_every=400",
+                "eval_episodes=2",
+                "log_every=200",
+                "device=cpu",
+            ]
+        )
+
     pop = [tmp_path / "pop1", tmp_path / "pop2"]
     train(population([cfg(1, 20), cfg(2, 5)], pop))
     train(population([cfg(2, 5)], [tmp_path / "lone"]))
     for name in ("train.csv", "eval.csv"):
-        pd.testing.assert_frame_equal(without_timing(pop[1] / name), without_timing(tmp_path / "lone" / name),
-                                      rtol=0, atol=0)
+        pd.testing.assert_frame_equal(
+            without_timing(pop[1] / name), without_timing(tmp_path / "lone" / name), rtol=0, atol=0
+        )
     ours, lone = (torch.load(d / "model.pt", weights_only=True) for d in (pop[1], tmp_path / "lone"))
     assert all(torch.equal(ours[k], lone[k]) for k in lone)

@@ -1,5 +1,6 @@
 """AVG and REDQ: N critics as one batched ensemble, random-subset targets, G critic updates per
 env step, FLOPs in summary.json."""
+
 from __future__ import annotations
 
 import math
@@ -121,10 +122,13 @@ def test_trainer_gives_utd_critic_updates_per_env_step(tmp_run, monkeypatch):
     assert counts == [t for t in range(201, 260) for _ in range(3)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss", ["mse", "smse", "smse_star", "l1", "l2"])
 @pytest.mark.parametrize("algo", ["avg", "redq"])
 def test_short_runs_with_every_loss(algo, loss, tmp_run):
-    [final] = train(population([short_cfg(f"algo={algo}", f"loss={loss}", "algo.utd=2", "total_steps=400", *SMALL)], [tmp_run]))
+    [final] = train(
+        population([short_cfg(f"algo={algo}", f"loss={loss}", "algo.utd=2", "total_steps=400", *SMALL)], [tmp_run])
+    )
     assert final is not None and summary(tmp_run)["status"] == "finished"
 
 
@@ -141,24 +145,37 @@ def test_flops_in_summary_give_table5s_ratio(tmp_path):
     assert redq["counted_critic"] > 0 and redq["counted_policy"] > 0
 
 
+@pytest.mark.slow
 def test_redq_learns_pendulum(tmp_run):
     """REDQ (N=10, M=2, G=5, 64-64 networks to keep the test short) passes −400 on Pendulum-v1
     within 3000 steps (1000 of them random): its best evaluation (every 500 steps, 5 episodes).
-    On the AMD EPYC VM seeds 1-3 reached −171, −124 and −225; G=10 reached −166 on seed 1 for 1.75×
-    the CPU time (145 s against 83 s)."""
-    cfg = short_cfg("algo=redq", "loss=mse", "total_steps=3000", "algo.learning_starts=1000", "algo.utd=5",
-                    "eval_every=500", "eval_episodes=5", "log_every=1000", *SMALL)
+    On the AMD EPYC VM seeds 1-3 score −171, −124 and −225; G=10 scores −166 on seed 1 for 1.75× the
+    CPU time (145 s against 83 s)."""
+    cfg = short_cfg(
+        "algo=redq",
+        "loss=mse",
+        "total_steps=3000",
+        "algo.learning_starts=1000",
+        "algo.utd=5",
+        "eval_every=500",
+        "eval_episodes=5",
+        "log_every=1000",
+        *SMALL,
+    )
     train(population([cfg], [tmp_run]))
     best = summary(tmp_run)["best_eval_return"]
     assert best > -400, f"REDQ reached only {best:.0f}"
 
 
-@pytest.mark.parametrize("overrides, words", [
-    (["algo.num_min=11"], "algo.num_min must be a whole number from 1 to algo.num_critics (10)"),
-    (["algo.num_min=0"], "algo.num_min"),
-    (["algo.utd=0"], "algo.utd"),
-    (["algo.num_critics=0"], "algo.num_critics must be >= 1"),
-])
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        (["algo.num_min=11"], "algo.num_min must be a whole number from 1 to algo.num_critics (10)"),
+        (["algo.num_min=0"], "algo.num_min"),
+        (["algo.utd=0"], "algo.utd"),
+        (["algo.num_critics=0"], "algo.num_critics must be >= 1"),
+    ],
+)
 def test_bad_ensemble_settings_name_the_fix(overrides, words):
     with pytest.raises(ConfigError, match=words.replace("(", r"\(").replace(")", r"\)")):
         validate(compose(["algo=redq", *overrides]))

@@ -2,6 +2,7 @@
 (``BAND``) said in each figure, the bias figure's seeds × pairs and spread across seeds, and a
 curve of one point that still shows. Small synthetic run directories; each figure is caught
 before it is saved (``figures._save``) so that its artists can be read."""
+
 from __future__ import annotations
 
 import json
@@ -21,26 +22,51 @@ from asymq.report.runs import load
 STEPS = (1000, 2000, 3000)
 
 
-def write_run(d: Path, *, algo: str, loss: str, env: str, seed: int, T: float | None = None, clip: float | None = 2.0,
-              family: str = "mujoco", train_steps: tuple[int, ...] = STEPS, bias: float | None = None,
-              pairs: int = 1000) -> None:
+def write_run(
+    d: Path,
+    *,
+    algo: str,
+    loss: str,
+    env: str,
+    seed: int,
+    T: float | None = None,
+    clip: float | None = 2.0,
+    family: str = "mujoco",
+    train_steps: tuple[int, ...] = STEPS,
+    bias: float | None = None,
+    pairs: int = 1000,
+) -> None:
     """A finished run: evaluations ending at 100·seed, EBR 0.9 + 0.01·seed at ``train_steps``, and
     with ``bias`` a bias.csv at every step (seed mean ``bias + seed``, std over pairs 4) measured
     over ``pairs`` pairs at len(STEPS) points, as its config's ``bias`` section says."""
     (d / ".hydra").mkdir(parents=True)
-    cfg = {"seed": seed, "total_steps": 3000, "algo": {"name": algo},
-           "loss": {"name": loss, **({"T": T} if T is not None else {}), **({"clip": clip} if loss != "mse" else {})},
-           "env": {"name": env, "id": env, "family": family},
-           **({"bias": {"points": len(STEPS), "pairs": pairs}} if bias is not None else {})}
+    cfg = {
+        "seed": seed,
+        "total_steps": 3000,
+        "algo": {"name": algo},
+        "loss": {"name": loss, **({"T": T} if T is not None else {}), **({"clip": clip} if loss != "mse" else {})},
+        "env": {"name": env, "id": env, "family": family},
+        **({"bias": {"points": len(STEPS), "pairs": pairs}} if bias is not None else {}),
+    }
     OmegaConf.save(OmegaConf.create(cfg), d / ".hydra" / "config.yaml")
     final = 100.0 * seed
-    pd.DataFrame({"step": STEPS, "return_mean": [final - 50, final - 20, final], "time": [1.0, 2.0, 3.0]}
-                 ).to_csv(d / "eval.csv", index=False)
-    pd.DataFrame({"step": train_steps, "ebr": 0.9 + 0.01 * seed, "T": T if T is not None else np.inf}
-                 ).to_csv(d / "train.csv", index=False)
+    pd.DataFrame({"step": STEPS, "return_mean": [final - 50, final - 20, final], "time": [1.0, 2.0, 3.0]}).to_csv(
+        d / "eval.csv", index=False
+    )
+    pd.DataFrame({"step": train_steps, "ebr": 0.9 + 0.01 * seed, "T": T if T is not None else np.inf}).to_csv(
+        d / "train.csv", index=False
+    )
     if bias is not None:
-        pd.DataFrame({"step": STEPS, "pairs": pairs, "method": "restore", "bias_mean": bias + seed, "bias_std": 4.0,
-                      "normalised_bias": (bias + seed) / 100}).to_csv(d / "bias.csv", index=False)
+        pd.DataFrame(
+            {
+                "step": STEPS,
+                "pairs": pairs,
+                "method": "restore",
+                "bias_mean": bias + seed,
+                "bias_std": 4.0,
+                "normalised_bias": (bias + seed) / 100,
+            }
+        ).to_csv(d / "bias.csv", index=False)
     (d / "summary.json").write_text(json.dumps({"status": "finished", "step": 3000}))
 
 
@@ -56,8 +82,16 @@ def runs(tmp_path_factory):
         write_run(root / f"ant_td3_{seed}", algo="td3", loss="mse", env="ant", seed=seed)
         write_run(root / f"brk_mse_{seed}", algo="dqn", loss="mse", env="breakout", family="minatar", seed=seed)
         for clip in (2.0, None):  # EBR logged once: a curve of one point
-            write_run(root / f"walk_clip{clip}_{seed}", algo="td3", loss="smse", T=3.0, clip=clip, env="walker",
-                      seed=seed, train_steps=(3000,))
+            write_run(
+                root / f"walk_clip{clip}_{seed}",
+                algo="td3",
+                loss="smse",
+                T=3.0,
+                clip=clip,
+                env="walker",
+                seed=seed,
+                train_steps=(3000,),
+            )
     return load([root])
 
 
@@ -67,8 +101,14 @@ def drawn(runs, tmp_path_factory):
     out, caught = tmp_path_factory.mktemp("out"), {}
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(figures, "_save", lambda fig, path: caught.setdefault(path.stem, fig) and path)
-        for fig in (figures.fig_learning_curves, figures.fig_curves_per_algo, figures.fig_ebr, figures.fig_bias,
-                    figures.fig_return_vs_T, figures.fig_clip):
+        for fig in (
+            figures.fig_learning_curves,
+            figures.fig_curves_per_algo,
+            figures.fig_ebr,
+            figures.fig_bias,
+            figures.fig_return_vs_T,
+            figures.fig_clip,
+        ):
             fig(runs, out)
     yield caught
     for f in caught.values():
@@ -109,8 +149,10 @@ def test_a_method_has_one_colour_in_every_figure(runs, drawn):
     assert colours(drawn["curves_ant_td3"].axes[0]) == {"td3+mse (2 seeds)": td3}
     # clip figure: each clip in its method's colour, return vs T: a family in the report's map
     clip = colours(drawn["clip_walker_td3_smse_T_3"].axes[0])
-    assert clip == {"clip=2": styles["td3+smse(T=3,clip=2)"]["color"],
-                    "clip=none": styles["td3+smse(T=3,clip=none)"]["color"]}
+    assert clip == {
+        "clip=2": styles["td3+smse(T=3,clip=2)"]["color"],
+        "clip=none": styles["td3+smse(T=3,clip=none)"]["color"],
+    }
     assert colours(drawn["return_vs_T_hopper"].axes[0]) == {"ddpg+smse": styles["ddpg+smse"]["color"]}
 
 
@@ -147,8 +189,10 @@ def test_bias_figure_puts_seeds_by_pairs_in_the_legend_where_methods_differ(tmp_
     monkeypatch.setattr(figures, "_save", lambda fig, path: caught.setdefault(path.stem, fig) and path)
     figures.fig_bias(load([tmp_path]), tmp_path / "out")
     ax = caught["bias_hopper"].axes[0]
-    assert set(colours(ax)) == {"ddpg+mse (2 seeds × 1000 pairs, at 3 points)",
-                                "ddpg+smse(T=3) (1 seed × 10000 pairs, at 3 points)"}
+    assert set(colours(ax)) == {
+        "ddpg+mse (2 seeds × 1000 pairs, at 3 points)",
+        "ddpg+smse(T=3) (1 seed × 10000 pairs, at 3 points)",
+    }
     assert "seeds × pairs per line in the legend" in ax.get_title() and "one seed: no band" in ax.get_title()
     plt.close(caught["bias_hopper"])
 

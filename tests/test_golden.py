@@ -64,6 +64,7 @@ rewritten go: they no longer match their CPU, and test_recorded_cpus_are_within_
 Write a new CPU's files only at a commit whose behaviour a recorded CPU has just confirmed, and
 name that commit (it is written into model.json).
 """
+
 from __future__ import annotations
 
 import functools
@@ -87,23 +88,60 @@ from asymq.train import train
 
 GOLDEN = Path(__file__).parent / "golden"
 RUNS = {
-    "ddpg_smse_hopper": ["algo=ddpg", "loss=smse", "env=hopper", "total_steps=2000", "algo.learning_starts=1000",
-                         "eval_every=1000", "eval_episodes=2", "log_every=500"],
-    "sac_s_smse_star_hopper": ["algo=sac_s", "loss=smse_star", "env=hopper", "total_steps=2000",
-                               "algo.learning_starts=1000", "eval_every=1000", "eval_episodes=2", "log_every=500"],
-    "dqn_smse_cartpole": ["algo=dqn", "loss=smse", "env=cartpole", "total_steps=3000", "algo.learning_starts=1000",
-                          "eval_every=1000", "eval_episodes=2", "log_every=500"],
+    "ddpg_smse_hopper": [
+        "algo=ddpg",
+        "loss=smse",
+        "env=hopper",
+        "total_steps=2000",
+        "algo.learning_starts=1000",
+        "eval_every=1000",
+        "eval_episodes=2",
+        "log_every=500",
+    ],
+    "sac_s_smse_star_hopper": [
+        "algo=sac_s",
+        "loss=smse_star",
+        "env=hopper",
+        "total_steps=2000",
+        "algo.learning_starts=1000",
+        "eval_every=1000",
+        "eval_episodes=2",
+        "log_every=500",
+    ],
+    "dqn_smse_cartpole": [
+        "algo=dqn",
+        "loss=smse",
+        "env=cartpole",
+        "total_steps=3000",
+        "algo.learning_starts=1000",
+        "eval_every=1000",
+        "eval_episodes=2",
+        "log_every=500",
+    ],
     # the convolutional torso (EnsembleConv2d) and RMSprop, on MinAtar
-    "dqn_smse_minatar_breakout": ["algo=dqn", "loss=smse", "loss.T=20", "env=minatar_breakout", "total_steps=2000",
-                                  "algo.learning_starts=1000", "eval_every=1000", "eval_episodes=2", "log_every=500"],
+    "dqn_smse_minatar_breakout": [
+        "algo=dqn",
+        "loss=smse",
+        "loss.T=20",
+        "env=minatar_breakout",
+        "total_steps=2000",
+        "algo.learning_starts=1000",
+        "eval_every=1000",
+        "eval_episodes=2",
+        "log_every=500",
+    ],
 }
 FIXED = ["seed=1", "device=cpu", "checkpoint_every=100000"]
 WRITE = os.environ.get("ASYMQ_WRITE_GOLDEN") == "1"
 CSVS = ("train.csv", "eval.csv")
 # each run's two tests on one pytest-xdist worker (--dist loadgroup), so that it trains once
-NAMES = [pytest.param(name, marks=pytest.mark.xdist_group(f"golden-{name}")) for name in sorted(RUNS)]
+# the golden runs train (about 2 minutes of both cores): the full tier's; the band check of the
+# recorded folders stays in the fast tier
+NAMES = [
+    pytest.param(name, marks=[pytest.mark.xdist_group(f"golden-{name}"), pytest.mark.slow]) for name in sorted(RUNS)
+]
 
-REFERENCE = "amd-epyc"   # the folder the band compares with, on every CPU
+REFERENCE = "amd-epyc"  # the folder the band compares with, on every CPU
 RETURNS = {"train.csv": ("episodes", "episode_return"), "eval.csv": ("return_mean",)}
 LOSSES = ("critic_loss", "actor_loss")
 # Warm-up rows, every run and column: the largest spread is 1.2e-8 (eval return_mean at step 1000,
@@ -113,10 +151,11 @@ WARMUP_RTOL = 1e-6
 
 class Band(NamedTuple):
     """Relative bands of one run's rows once updates begin (see the module's docstring)."""
-    first_losses: float    # critic_loss, actor_loss of the first interval with updates
-    losses: float          # critic_loss, actor_loss of the later intervals
-    eval_returns: float    # eval.csv's return_mean after the first update
-    train_returns: float   # train.csv's episodes and episode_return after the first update
+
+    first_losses: float  # critic_loss, actor_loss of the first interval with updates
+    losses: float  # critic_loss, actor_loss of the later intervals
+    eval_returns: float  # eval.csv's return_mean after the first update
+    train_returns: float  # train.csv's episodes and episode_return after the first update
 
 
 # Each band, and after it the largest spread from REFERENCE measured in that phase of the run, among
@@ -124,25 +163,29 @@ class Band(NamedTuple):
 # least 5 times the spread, and at least 1e-4; SAC's later losses and train returns at least twice.
 BANDS = {
     "ddpg_smse_hopper": Band(
-        first_losses=1e-4,   # 1.1e-5 (default kernels; the CPUs 8.6e-8)
-        losses=1e-2,         # 1.0e-3 (MKL_CBWR=COMPATIBLE; the Xeon 6.3e-4, the AVX-512 EPYC 6.2e-4)
-        eval_returns=1e-4,   # 2.4e-6 (MKL_CBWR=COMPATIBLE; the Xeon 5.1e-7)
-        train_returns=1e-4),  # 6.0e-7 (two threads, default kernels; the Xeon 3.8e-8): the same episodes
+        first_losses=1e-4,  # 1.1e-5 (default kernels; the CPUs 8.6e-8)
+        losses=1e-2,  # 1.0e-3 (MKL_CBWR=COMPATIBLE; the Xeon 6.3e-4, the AVX-512 EPYC 6.2e-4)
+        eval_returns=1e-4,  # 2.4e-6 (MKL_CBWR=COMPATIBLE; the Xeon 5.1e-7)
+        train_returns=1e-4,
+    ),  # 6.0e-7 (two threads, default kernels; the Xeon 3.8e-8): the same episodes
     "sac_s_smse_star_hopper": Band(
-        first_losses=5e-2,   # 8.4e-3 (the AVX-512 EPYC's critic_loss)
-        losses=0.5,          # 0.18 (the Xeon's critic_loss at step 2000)
-        eval_returns=0.25,   # 0.049 (default kernels; the AVX-512 EPYC 0.020)
-        train_returns=1.0),  # 0.49 (two threads, default kernels: 9 episodes where the reference has 7)
+        first_losses=5e-2,  # 8.4e-3 (the AVX-512 EPYC's critic_loss)
+        losses=0.5,  # 0.18 (the Xeon's critic_loss at step 2000)
+        eval_returns=0.25,  # 0.049 (default kernels; the AVX-512 EPYC 0.020)
+        train_returns=1.0,
+    ),  # 0.49 (two threads, default kernels: 9 episodes where the reference has 7)
     "dqn_smse_cartpole": Band(
-        first_losses=1e-4,   # 1.5e-7 (the Xeon, the AVX-512 EPYC)
-        losses=1e-4,         # 2.0e-7 (the Xeon, default kernels)
-        eval_returns=1e-4,   # 0: every CPU's greedy policy is the same
-        train_returns=1e-4),  # 0: ε is still near 1, and every CPU sees the same episodes
+        first_losses=1e-4,  # 1.5e-7 (the Xeon, the AVX-512 EPYC)
+        losses=1e-4,  # 2.0e-7 (the Xeon, default kernels)
+        eval_returns=1e-4,  # 0: every CPU's greedy policy is the same
+        train_returns=1e-4,
+    ),  # 0: ε is still near 1, and every CPU sees the same episodes
     "dqn_smse_minatar_breakout": Band(
-        first_losses=1e-4,   # 1.7e-7 (default kernels; the AVX-512 EPYC 0)
-        losses=1e-4,         # 0
-        eval_returns=1e-4,   # 0
-        train_returns=1e-4),  # 0: ε is 1 until step 5000
+        first_losses=1e-4,  # 1.7e-7 (default kernels; the AVX-512 EPYC 0)
+        losses=1e-4,  # 0
+        eval_returns=1e-4,  # 0
+        train_returns=1e-4,
+    ),  # 0: ε is 1 until step 5000
 }
 
 
@@ -193,6 +236,7 @@ def trained(tmp_path_factory):
             assert final is not None
             runs[name] = run
         return runs[name]
+
     return run_dir
 
 
@@ -236,8 +280,10 @@ def outside_band(name: str, got: dict[str, pd.DataFrame], reference: dict[str, p
                     ok = abs(x - r) <= tol * abs(r)
                 if not ok:
                     off = abs(x - r) / abs(r) if r and not math.isnan(x - r) else math.inf
-                    problems.append(f"{csv} {column} at step {step}: {x!r}, the reference's {r!r} "
-                                    f"(off by {off:.2g} of it; the band is {tol:g})")
+                    problems.append(
+                        f"{csv} {column} at step {step}: {x!r}, the reference's {r!r} "
+                        f"(off by {off:.2g} of it; the band is {tol:g})"
+                    )
     return problems
 
 
@@ -248,22 +294,35 @@ def test_golden_run_is_unchanged(name, trained):
     golden = golden_dir(cpu, capability, name)
     if not WRITE and not golden.exists():
         recorded = sorted(p.parent.name for p in GOLDEN.glob(f"*/{name}"))
-        pytest.skip(f"no golden files of {name} for this CPU ({cpu!r}, torch's {capability} kernels); "
-                    f"they are recorded for {', '.join(recorded)} (test_golden_run_is_within_band runs here)")
+        pytest.skip(
+            f"no golden files of {name} for this CPU ({cpu!r}, torch's {capability} kernels); "
+            f"they are recorded for {', '.join(recorded)} (test_golden_run_is_within_band runs here)"
+        )
     recorded_on = json.loads((golden / "model.json").read_text()) if golden.exists() else {}
     run = trained(name)
     if WRITE:
         golden.mkdir(parents=True, exist_ok=True)
         for csv in CSVS:
             csv_without_timing(run / csv).to_csv(golden / csv, index=False)
-        record = {"cpu": cpu, "cpu_id": cpu_id(), "capability": capability, "commit": source_commit(),
-                  "tensors": fingerprint(run / "model.pt")}
+        record = {
+            "cpu": cpu,
+            "cpu_id": cpu_id(),
+            "capability": capability,
+            "commit": source_commit(),
+            "tensors": fingerprint(run / "model.pt"),
+        }
         (golden / "model.json").write_text(json.dumps(record, indent=1))
         return
     here, there = cpu_id(), recorded_on.get("cpu_id")
-    other = (f" These files were recorded on CPU family/model {there} and this one is {here}: if the "
-             f"training code is unchanged since {recorded_on.get('commit', '?')[:7]}, its kernels differ "
-             f"and it needs a folder of its own (see this file's docstring).") if there and here != there else ""
+    other = (
+        (
+            f" These files were recorded on CPU family/model {there} and this one is {here}: if the "
+            f"training code is unchanged since {recorded_on.get('commit', '?')[:7]}, its kernels differ "
+            f"and it needs a folder of its own (see this file's docstring)."
+        )
+        if there and here != there
+        else ""
+    )
     for csv in CSVS:
         try:
             pd.testing.assert_frame_equal(csv_without_timing(run / csv), pd.read_csv(golden / csv), check_exact=True)
@@ -277,8 +336,10 @@ def test_golden_run_is_within_band(name, trained):
     reference = GOLDEN / REFERENCE / name
     problems = outside_band(name, read_csvs(trained(name)), read_csvs(reference))
     commit = json.loads((reference / "model.json").read_text()).get("commit", "?")[:7]
-    assert not problems, (f"{name} is outside the band of {reference} (recorded at {commit}; see this file's "
-                          f"docstring for a deliberate change):\n  " + "\n  ".join(problems))
+    assert not problems, (
+        f"{name} is outside the band of {reference} (recorded at {commit}; see this file's "
+        f"docstring for a deliberate change):\n  " + "\n  ".join(problems)
+    )
 
 
 @pytest.mark.parametrize("name", sorted(RUNS))
@@ -287,5 +348,7 @@ def test_recorded_cpus_are_within_band(name):
     reference = read_csvs(GOLDEN / REFERENCE / name)
     for folder in sorted(GOLDEN.glob(f"*/{name}")):
         problems = outside_band(name, read_csvs(folder), reference)
-        assert not problems, (f"{folder} is outside the band of {REFERENCE}'s files: a stale folder, or a CPU "
-                              f"whose spread BANDS does not cover yet:\n  " + "\n  ".join(problems))
+        assert not problems, (
+            f"{folder} is outside the band of {REFERENCE}'s files: a stale folder, or a CPU "
+            f"whose spread BANDS does not cover yet:\n  " + "\n  ".join(problems)
+        )

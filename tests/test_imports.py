@@ -1,6 +1,7 @@
 """The modules import one way: asymq's import graph (imports inside functions included) has no
 cycle, and the light modules the campaign runner and the launchers load at the top stay free of
 torch."""
+
 from __future__ import annotations
 
 import ast
@@ -43,7 +44,7 @@ def test_the_import_graph_has_no_cycle():
 
     def visit(m: str) -> None:
         if m in path:
-            cycle = path[path.index(m):] + [m]
+            cycle = path[path.index(m) :] + [m]
             pytest.fail("import cycle: " + " → ".join(cycle))
         if m in done:
             return
@@ -65,9 +66,18 @@ def test_entry_points_are_imported_by_no_module_below_them():
         assert set(users) <= allowed, f"{entry} is imported by {users}"
 
 
-@pytest.mark.parametrize("module", ["asymq.rundir", "asymq.campaign", "asymq.config", "asymq.machine",
-                                    "asymq.recorder", "asymq.checkpoint",
-                                    "hydra_plugins.asymq_plugins.packed_launcher"])
+@pytest.mark.parametrize(
+    "module",
+    [
+        "asymq.rundir",
+        "asymq.campaign",
+        "asymq.config",
+        "asymq.machine",
+        "asymq.recorder",
+        "asymq.checkpoint",
+        "hydra_plugins.asymq_plugins.packed_launcher",
+    ],
+)
 def test_light_modules_import_no_torch(module):
     code = f"import sys, {module}; sys.exit('torch' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0, f"{module} imports torch"

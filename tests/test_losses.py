@@ -1,4 +1,5 @@
 """Tier 1: the losses against the paper's equations (docs/design.md#losses)."""
+
 import math
 
 import pytest
@@ -90,7 +91,8 @@ def test_l1_gradient_adds_the_softmax_term():
     (g_smse,) = torch.autograd.grad(smse(T, c)(td)[0].sum(), td)
     flat = td.detach().flatten()
     jac = torch.autograd.functional.jacobian(
-        lambda d: torch.softmax(torch.clamp(-d / T, -math.log(c), math.log(c)), -1), flat)  # jac[j, i] = ∂w_j/∂δ_i
+        lambda d: torch.softmax(torch.clamp(-d / T, -math.log(c), math.log(c)), -1), flat
+    )  # jac[j, i] = ∂w_j/∂δ_i
     expected = (flat.square()[:, None] * jac).sum(0)
     assert torch.allclose((g_l1 - g_smse).flatten(), expected, atol=1e-12)
     # where the clip is active the extra term vanishes for that sample
@@ -154,25 +156,36 @@ def test_members_do_not_mix():
     td = td_batch(E=3, K=2)
     pop_loss, pop_stats = SMSE(t(3.0, -5.0, 20.0), t(2.0, 3.0, math.inf))(td)
     for e, (T, c) in enumerate([(3.0, 2.0), (-5.0, 3.0), (20.0, None)]):
-        lone_loss, lone_stats = smse(T, c)(td[e:e + 1])
+        lone_loss, lone_stats = smse(T, c)(td[e : e + 1])
         assert torch.allclose(pop_loss[e], lone_loss[0])
         assert torch.allclose(pop_stats["ebr"][e], lone_stats["ebr"][0])
     # each of the K critics gets its own softmax over its own batch
     k_loss, _ = smse(3.0)(td[:1])
-    per_critic = sum(smse(3.0)(td[:1, k:k + 1])[0] for k in range(2))
+    per_critic = sum(smse(3.0)(td[:1, k : k + 1])[0] for k in range(2))
     assert torch.allclose(k_loss, per_critic)
 
 
-@pytest.mark.parametrize("cls, params, words", [
-    (SMSE, dict(T=0.0, clip=2.0), "loss.T must be nonzero"),
-    (SMSE, dict(T=3.0, clip=1.0), "loss.clip must be > 1"),
-    (L1, dict(T=0.0, clip=2.0), "loss.T must be nonzero"),
-    (L2, dict(T=0.0), "loss.T must be > 0"),
-    (L2, dict(T=-1.5), "loss.T must be > 0"),
-    (SMSEStar, dict(T=3.0, clip=2.0, ebr_low=0.98, ebr_high=0.95, multiplier=1.1, every=2), "ebr_low must be below"),
-    (SMSEStar, dict(T=3.0, clip=2.0, ebr_low=0.95, ebr_high=0.98, multiplier=1.0, every=2), "multiplier must be > 1"),
-    (SMSEStar, dict(T=0.0, clip=2.0, ebr_low=0.95, ebr_high=0.98, multiplier=1.1, every=2), "nonzero"),
-])
+@pytest.mark.parametrize(
+    "cls, params, words",
+    [
+        (SMSE, dict(T=0.0, clip=2.0), "loss.T must be nonzero"),
+        (SMSE, dict(T=3.0, clip=1.0), "loss.clip must be > 1"),
+        (L1, dict(T=0.0, clip=2.0), "loss.T must be nonzero"),
+        (L2, dict(T=0.0), "loss.T must be > 0"),
+        (L2, dict(T=-1.5), "loss.T must be > 0"),
+        (
+            SMSEStar,
+            dict(T=3.0, clip=2.0, ebr_low=0.98, ebr_high=0.95, multiplier=1.1, every=2),
+            "ebr_low must be below",
+        ),
+        (
+            SMSEStar,
+            dict(T=3.0, clip=2.0, ebr_low=0.95, ebr_high=0.98, multiplier=1.0, every=2),
+            "multiplier must be > 1",
+        ),
+        (SMSEStar, dict(T=0.0, clip=2.0, ebr_low=0.95, ebr_high=0.98, multiplier=1.1, every=2), "nonzero"),
+    ],
+)
 def test_bad_parameters_name_the_fix(cls, params, words):
     with pytest.raises(ValueError, match=words):
         cls.check(**params)

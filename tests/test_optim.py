@@ -1,6 +1,7 @@
 """LeanAdam is torch's fused Adam and LeanRMSprop torch's centred foreach RMSprop, bit for bit,
 including a step where a parameter has no gradient, a resume from its state_dict and a parameter
 group added after the lean path started."""
+
 from __future__ import annotations
 
 import pytest
@@ -11,8 +12,10 @@ from asymq.optim import LeanAdam, LeanRMSprop
 
 PAIRS = {
     "adam": (lambda ps: LeanAdam(ps, lr=3e-4), lambda ps: torch.optim.Adam(ps, lr=3e-4, fused=True)),
-    "rmsprop": (lambda ps: LeanRMSprop(ps, lr=2.5e-4, alpha=0.95, eps=0.01),  # MinAtar DQN's settings
-                lambda ps: torch.optim.RMSprop(ps, lr=2.5e-4, alpha=0.95, eps=0.01, centered=True, foreach=True)),
+    "rmsprop": (
+        lambda ps: LeanRMSprop(ps, lr=2.5e-4, alpha=0.95, eps=0.01),  # MinAtar DQN's settings
+        lambda ps: torch.optim.RMSprop(ps, lr=2.5e-4, alpha=0.95, eps=0.01, centered=True, foreach=True),
+    ),
 }
 
 

@@ -1,5 +1,6 @@
 """precision=bf16: which layers run in bf16, what stays fp32, end-to-end runs of every agent family,
 and member independence at bf16."""
+
 from __future__ import annotations
 
 import copy
@@ -22,8 +23,14 @@ from asymq import envs
 
 from conftest import short_cfg, summary, without_timing
 
-MINATAR = ["env=minatar_breakout", "total_steps=600", "algo.learning_starts=300", "eval_every=100000",
-           "eval_episodes=1", "log_every=100"]
+MINATAR = [
+    "env=minatar_breakout",
+    "total_steps=600",
+    "algo.learning_starts=300",
+    "eval_every=100000",
+    "eval_episodes=1",
+    "log_every=100",
+]
 
 
 def agent_of(*overrides: str):
@@ -62,8 +69,13 @@ def test_bf16_runs_hidden_layers_in_bf16_and_keeps_heads_and_state_fp32(algo):
 
 def test_bf16_td_errors_losses_and_adam_state_are_fp32():
     agent = agent_of("algo=ddpg", "loss=smse_star", "precision=bf16", "algo.hidden=[32,32]")
-    b = Batch(torch.randn(1, 8, 3), torch.rand(1, 8, 1) * 2 - 1, torch.randn(1, 8), torch.randn(1, 8, 3),
-              torch.full((1, 8), 0.99))
+    b = Batch(
+        torch.randn(1, 8, 3),
+        torch.rand(1, 8, 1) * 2 - 1,
+        torch.randn(1, 8),
+        torch.randn(1, 8, 3),
+        torch.full((1, 8), 0.99),
+    )
     metrics = agent.critic_step(b, 0)
     assert all(v.dtype == torch.float32 for v in metrics.values())
     assert agent.critic(b.obs, b.action).dtype == torch.float32 and agent.td_target(b).dtype == torch.float32
@@ -71,12 +83,26 @@ def test_bf16_td_errors_losses_and_adam_state_are_fp32():
     assert state and all(s["exp_avg"].dtype == torch.float32 for s in state.values())
 
 
-@pytest.mark.parametrize("overrides", [
-    ["algo=ddpg", "loss=smse"], ["algo=sac_s", "loss=smse_star"],
-    ["algo=redq", "loss=mse", "algo.utd=2", "total_steps=300"],
-    ["algo=dqn", "loss=smse", *MINATAR]])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["algo=ddpg", "loss=smse"],
+        *(
+            pytest.param(o, marks=pytest.mark.slow)
+            for o in (
+                ["algo=sac_s", "loss=smse_star"],
+                ["algo=redq", "loss=mse", "algo.utd=2", "total_steps=300"],
+                ["algo=dqn", "loss=smse", *MINATAR],
+            )
+        ),
+    ],
+)
 def test_bf16_end_to_end(overrides, tmp_run):
-    cfg = short_cfg(*overrides, "precision=bf16") if "algo=dqn" not in overrides else compose([*overrides, "precision=bf16"])
+    cfg = (
+        short_cfg(*overrides, "precision=bf16")
+        if "algo=dqn" not in overrides
+        else compose([*overrides, "precision=bf16"])
+    )
     [final] = train(population([cfg], [tmp_run]))
     s = summary(tmp_run)
     assert final is not None and math.isfinite(final) and s["status"] == "finished" and s["precision"] == "bf16"
@@ -84,13 +110,16 @@ def test_bf16_end_to_end(overrides, tmp_run):
     assert math.isfinite(df.critic_loss.iloc[-1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["td3", "sac_d"])
 def test_bf16_population_member_matches_lone_run_bit_for_bit(algo, tmp_path):
     """At bf16 too, a member's numbers do not depend on its mates: the CPU's bf16 batched matmul runs
     each member's matrices alone, so the match is exact (rtol = atol = 0), with K = 2 critics. 100
     updates are enough for an exact match to mean something, and cheap where bf16 is emulated."""
-    cfgs = [short_cfg(f"algo={algo}", "loss=smse", f"seed={s}", f"loss.T={T}", "precision=bf16", "total_steps=300")
-            for s, T in ((1, 3), (2, 20), (3, -5))]
+    cfgs = [
+        short_cfg(f"algo={algo}", "loss=smse", f"seed={s}", f"loss.T={T}", "precision=bf16", "total_steps=300")
+        for s, T in ((1, 3), (2, 20), (3, -5))
+    ]
     dirs = [tmp_path / f"pop{i}" for i in range(3)]
     results = train(population(cfgs, dirs))
     lone = tmp_path / "lone"
@@ -100,6 +129,7 @@ def test_bf16_population_member_matches_lone_run_bit_for_bit(algo, tmp_path):
         pd.testing.assert_frame_equal(without_timing(dirs[2] / name), without_timing(lone / name), rtol=0, atol=0)
 
 
+@pytest.mark.slow
 def test_bf16_and_fp32_runs_differ_but_stay_close(tmp_path):
     """bf16 is a real change of arithmetic (not a no-op) and not a broken one: over a 500-step
     Pendulum run its critic losses stay within a factor of the fp32 run's."""
@@ -147,8 +177,11 @@ def test_bf16_as_fp32_products_round_once_like_a_bf16_kernel(kind, monkeypatch):
     layer.compute_dtype, exact.compute_dtype = torch.bfloat16, torch.float64
     x = to_bf16_grid(x)
     grad = to_bf16_grid(torch.randn(out, generator=g[0]))
-    for name, got, want in zip(["output", "input grad", "weight grad", "bias grad"],
-                               layer_pass(layer, x, grad), layer_pass(exact, x.double(), grad.double())):
+    for name, got, want in zip(
+        ["output", "input grad", "weight grad", "bias grad"],
+        layer_pass(layer, x, grad),
+        layer_pass(exact, x.double(), grad.double()),
+    ):
         assert got.dtype == (torch.bfloat16 if name == "output" else torch.float32), name
         unequal = (got.double() != to_bf16_grid(want.float()).double()).float().mean().item()
         assert unequal < 2e-3, f"{name}: {unequal:.2%} of the elements are not the exact value rounded once"
@@ -160,9 +193,11 @@ def test_unknown_precision_is_one_sentence_naming_the_choices(bad):
         validate(compose(["env=pendulum", f"precision={bad}"]))
 
 
-XEON_AMX = ("processor\t: 0\nmodel name\t: Intel(R) Xeon(R) Platinum 8480+\n"
-            "flags\t\t: fpu sse2 avx2 avx512f avx512bw avx512_bf16 amx_bf16 amx_tile\n\n"
-            "processor\t: 1\nmodel name\t: Intel(R) Xeon(R) Platinum 8480+\nflags\t\t: fpu\n")
+XEON_AMX = (
+    "processor\t: 0\nmodel name\t: Intel(R) Xeon(R) Platinum 8480+\n"
+    "flags\t\t: fpu sse2 avx2 avx512f avx512bw avx512_bf16 amx_bf16 amx_tile\n\n"
+    "processor\t: 1\nmodel name\t: Intel(R) Xeon(R) Platinum 8480+\nflags\t\t: fpu\n"
+)
 EPYC_ZEN1 = "processor\t: 0\nmodel name\t: AMD EPYC 7551\nflags\t\t: fpu sse2 avx avx2 fma\n"
 
 
@@ -174,15 +209,19 @@ def test_native_bf16_reads_the_cpus_own_flags():
     assert native_bf16("") is None  # unreadable: no claim either way
 
 
-@pytest.mark.parametrize("precision,native,warned", [("bf16", False, True), ("bf16", True, False),
-                                                     ("bf16", None, False), ("fp32", False, False)])
+@pytest.mark.parametrize(
+    "precision,native,warned",
+    [("bf16", False, True), ("bf16", True, False), ("bf16", None, False), ("fp32", False, False)],
+)
 def test_bf16_on_a_cpu_without_bf16_instructions_warns_with_the_fix(precision, native, warned, monkeypatch, caplog):
     monkeypatch.setattr("asymq.build.native_bf16", lambda: native)
     set_numerics(compose(["env=pendulum", f"precision={precision}"]), torch.device("cpu"))
     slow = [r.getMessage() for r in caplog.records if "precision=bf16 gains no speed here" in r.getMessage()]
     assert bool(slow) == warned
     if warned:
-        assert "neither AMX-BF16 nor AVX512-BF16" in slow[0] and slow[0].endswith("precision=fp32 trains faster on this machine.")
+        assert "neither AMX-BF16 nor AVX512-BF16" in slow[0] and slow[0].endswith(
+            "precision=fp32 trains faster on this machine."
+        )
 
 
 @pytest.mark.parametrize("native", [True, False, None])
@@ -194,6 +233,8 @@ def test_a_segments_machine_records_whether_its_cpu_has_bf16_instructions(native
 
 
 def test_cpu_id_is_the_x86_family_and_model_of_the_first_processor():
-    zen4 = "processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\nmodel name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 26\n"
+    zen4 = (
+        "processor\t: 0\ncpu family\t: 25\nmodel\t\t: 17\nmodel name\t: AMD EPYC\n\nprocessor\t: 1\ncpu family\t: 26\n"
+    )
     assert cpu_id(zen4) == "25/17"
     assert cpu_id("processor\t: 0\nFeatures\t: fp asimd\nCPU part\t: 0xd40\n") is None  # Arm: no x86 family

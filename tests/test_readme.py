@@ -1,10 +1,12 @@
 """The README's promises: the new-loss example works as printed, in under 20 lines."""
+
 import math
 import re
 import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from asymq.config import compose
 from asymq.rundir import population
@@ -14,6 +16,7 @@ from conftest import SHORT, summary
 README = (Path(__file__).parents[1] / "README.md").read_text()
 
 
+@pytest.mark.slow  # trains a run
 def test_readme_new_loss_example_trains(tmp_path, monkeypatch):
     section = README.split("## Adding an asymmetric loss")[1].split("\n## ")[0]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)

@@ -13,6 +13,7 @@ page's: a value that differs, a row whose key the YAML lacks, and (for tables th
 files or groups: run settings, algorithms, losses, launchers, env files, paper temperatures,
 presets) a key or file without a row. Plain YAML through OmegaConf: no torch, no composition.
 """
+
 from __future__ import annotations
 
 import ast
@@ -47,6 +48,7 @@ DESCRIBED = {"${asymq_dirname:${hydra.job.override_dirname}}": "the overrides"}
 
 
 # ------------------------------------------------------------------------------- the YAML
+
 
 def options(group: str) -> list[str]:
     """A group's choices: its files, without the bases (``_*.yaml``)."""
@@ -107,6 +109,7 @@ def per_family(value) -> str | None:
 
 # ------------------------------------------------------------------------------- the page
 
+
 def sections(text: str) -> dict[str, str]:
     """{heading: its text up to the next heading}, in page order."""
     out, title, lines = {}, "", []
@@ -124,7 +127,7 @@ def sections(text: str) -> dict[str, str]:
 def between(secs: dict[str, str], first: str, stop: str) -> dict[str, str]:
     """The sections from ``first`` up to (not including) ``stop``."""
     titles = list(secs)
-    return {t: secs[t] for t in titles[titles.index(first):titles.index(stop)]}
+    return {t: secs[t] for t in titles[titles.index(first) : titles.index(stop)]}
 
 
 def tables(body: str) -> list[tuple[list[str], list[list[str]]]]:
@@ -179,13 +182,13 @@ def lead(part: str) -> tuple[object, str]:
     part = part.strip()
     if part.startswith("`"):
         end = part.index("`", 1)
-        return literal(part[1:end]), part[end + 1:]
+        return literal(part[1:end]), part[end + 1 :]
     if part.startswith("["):
         depths = itertools.accumulate({"[": 1, "]": -1}.get(ch, 0) for ch in part)
         end = next(i for i, depth in enumerate(depths) if depth == 0)
-        return tuple(lead(p)[0] for p in split(part[1:end])), part[end + 1:]
+        return tuple(lead(p)[0] for p in split(part[1:end])), part[end + 1 :]
     m = re.match(NUMBER, part) or re.match(r"[^\s,;:()]+", part)
-    return literal(m.group()), part[m.end():]
+    return literal(m.group()), part[m.end() :]
 
 
 def normal(value):
@@ -278,6 +281,7 @@ def aliases_of(names) -> dict[str, str]:
 
 # ------------------------------------------------------------------------------- the checks
 
+
 def check_run_settings(secs: dict[str, str]) -> Errors:
     errors, cfg = Errors(), raw("", "config")
     file, families = "conf/config.yaml", cfg["families"]
@@ -300,39 +304,51 @@ def check_run_settings(secs: dict[str, str]) -> Errors:
                         errors.value(file, key, yaml_value, parts.get("*"), where)
                         continue
                     for fam in families:
-                        errors.value(file, f"families.{fam}.{inner}", families[fam][inner],
-                                     parts.get(fam, parts.get("*")), f"{where} (`{key}`, {fam})")
+                        errors.value(
+                            file,
+                            f"families.{fam}.{inner}",
+                            families[fam][inner],
+                            parts.get(fam, parts.get("*")),
+                            f"{where} (`{key}`, {fam})",
+                        )
                         documented.add(f"families.{fam}.{inner}")
                 if "hydra.sweep.dir" in keys:  # the keys a job's directory name leaves out
                     said = re.search(r"\(not ([^()]*)\)", row[2])
                     said = set(re.findall(r"`([^`]+)`", said.group(1))) if said else set()
                     yaml_value = set(cfg["hydra"]["job"]["config"]["override_dirname"]["exclude_keys"])
                     if said != yaml_value:
-                        errors.append(f"{file}: override_dirname.exclude_keys = {sorted(yaml_value)}, but the "
-                                      f"`hydra.sweep.dir` row names {sorted(said)}")
+                        errors.append(
+                            f"{file}: override_dirname.exclude_keys = {sorted(yaml_value)}, but the "
+                            f"`hydra.sweep.dir` row names {sorted(said)}"
+                        )
     # hydra's own node is documented only for the directories above
-    errors.missing(file, {k for k in leaves(cfg) if k.split(".")[0] not in ("defaults", "hydra")} - documented,
-                   "the page's 'Run settings' or 'Estimation bias' table")
+    errors.missing(
+        file,
+        {k for k in leaves(cfg) if k.split(".")[0] not in ("defaults", "hydra")} - documented,
+        "the page's 'Run settings' or 'Estimation bias' table",
+    )
     # the defaults list, as the paragraph above the table states it
     intro = secs["Run settings"].split("\n|")[0]
     said = dict(re.findall(r"`(\w+): (\w+)`", intro))
     for entry in cfg["defaults"]:
         if not isinstance(entry, dict):
             continue
-        (group, choice), = entry.items()
+        ((group, choice),) = entry.items()
         if group.startswith("override "):
             continue
         if group.startswith("optional "):
             template = f"{group.split()[1]}/{normal(choice)}"
             if f"`{template}`" not in intro:
-                errors.append(f"{file}: the defaults list has `{group}: {choice}`, but 'Run settings' does not name "
-                              f"`{template}`")
+                errors.append(
+                    f"{file}: the defaults list has `{group}: {choice}`, but 'Run settings' does not name `{template}`"
+                )
             continue
         if group not in said:
             errors.append(f"{file}: the defaults list picks `{group}: {choice}`, which 'Run settings' does not name")
         elif not agrees(choice, page_choice := said.pop(group)):
-            errors.append(f"{file}: the defaults list picks `{group}: {choice}`, but 'Run settings' says "
-                          f"`{group}: {page_choice}`")
+            errors.append(
+                f"{file}: the defaults list picks `{group}: {choice}`, but 'Run settings' says `{group}: {page_choice}`"
+            )
     for group in said:
         errors.append(f"'Run settings' names `{group}: {said[group]}`, which {file}'s defaults list does not have")
     return errors
@@ -354,8 +370,10 @@ def check_algorithms(secs: dict[str, str]) -> Errors:
                     if name not in algos:
                         errors.append(f"{where} has a column for `{name}`, which conf/algo/ does not have")
                     elif cls and not str(algos[name].get("_target_", "")).endswith("." + cls.group(1)):
-                        errors.append(f"conf/algo/{name}.yaml: `_target_` = {algos[name].get('_target_')!r}, "
-                                      f"but the page files it under {title!r}")
+                        errors.append(
+                            f"conf/algo/{name}.yaml: `_target_` = {algos[name].get('_target_')!r}, "
+                            f"but the page files it under {title!r}"
+                        )
                 for row in rows:
                     keys = keys_of(row[0])
                     for names, cell in zip(columns, row[1:-1]):
@@ -366,8 +384,13 @@ def check_algorithms(secs: dict[str, str]) -> Errors:
                                     errors.unknown(file, key, where)
                                     continue
                                 documented[name].add(key)
-                                errors.value(file, key, algos[name][key], parts.get(name, parts.get("*")),
-                                             f"{where}, column {names}")
+                                errors.value(
+                                    file,
+                                    key,
+                                    algos[name][key],
+                                    parts.get(name, parts.get("*")),
+                                    f"{where}, column {names}",
+                                )
             else:  # columns of env families: DQN's `families:` table
                 fams = [h.split()[0] for h in header[1:]]
                 for name in (n for n in algos if "families" in algos[n]):
@@ -381,15 +404,25 @@ def check_algorithms(secs: dict[str, str]) -> Errors:
                                     continue
                                 inner = per_family(algos[name][key])
                                 if inner is None:
-                                    errors.append(f"{file}: `{key}` = {algos[name][key]!r} is not per family, but "
-                                                  f"{where} lists it per family")
+                                    errors.append(
+                                        f"{file}: `{key}` = {algos[name][key]!r} is not per family, but "
+                                        f"{where} lists it per family"
+                                    )
                                     continue
                                 documented[name] |= {key, f"families.{fam}.{inner}"}
-                                errors.value(file, f"families.{fam}.{inner}", algos[name]["families"][fam][inner],
-                                             parts["*"], f"{where}, column {fam}")
+                                errors.value(
+                                    file,
+                                    f"families.{fam}.{inner}",
+                                    algos[name]["families"][fam][inner],
+                                    parts["*"],
+                                    f"{where}, column {fam}",
+                                )
     for name, cfg in algos.items():
-        errors.missing(f"conf/algo/{name}.yaml (with its bases)", set(leaves(cfg)) - NOT_DOCUMENTED - documented[name],
-                       "the page's 'Algorithms' tables")
+        errors.missing(
+            f"conf/algo/{name}.yaml (with its bases)",
+            set(leaves(cfg)) - NOT_DOCUMENTED - documented[name],
+            "the page's 'Algorithms' tables",
+        )
     # "`td3` builds on `ddpg`; `sac_d` and `redq` on `sac_s`; ..."
     intro = secs["Algorithms"].split("\n\n")[0]
     said = {}
@@ -439,8 +472,10 @@ def snake(game: str) -> str:
 def method(text: str) -> list[tuple[str, str]]:
     """[(algo, loss)] of names such as "DDPG+SMSE", "SAC-S+SMSE", "DDPG+L̂1"."""
     text = text.encode("ascii", "ignore").decode()
-    return [(a.lower().replace("-", "_"), loss.lower().replace("\\*", "_star"))
-            for a, loss in re.findall(r"([A-Za-z-]+)\+([A-Za-z0-9]+(?:\\\*)?)", text)]
+    return [
+        (a.lower().replace("-", "_"), loss.lower().replace("\\*", "_star"))
+        for a, loss in re.findall(r"([A-Za-z-]+)\+([A-Za-z0-9]+(?:\\\*)?)", text)
+    ]
 
 
 def check_paper_temperatures(secs: dict[str, str]) -> Errors:
@@ -461,8 +496,9 @@ def check_paper_temperatures(secs: dict[str, str]) -> Errors:
                 said[f"{algo}_{loss}_{family.lower()}_{snake(game)}"] = cell
     for stem, part in said.items():
         if stem not in files:
-            errors.append(f"'Paper temperatures' gives a temperature for {stem}, but conf/paper/{stem}.yaml "
-                          "does not exist")
+            errors.append(
+                f"'Paper temperatures' gives a temperature for {stem}, but conf/paper/{stem}.yaml does not exist"
+            )
         else:
             errors.value(f"conf/paper/{stem}.yaml", "loss.T", get(files[stem], "loss.T"), part, "'Paper temperatures'")
     for stem, cfg in files.items():
@@ -531,8 +567,11 @@ def check_environments(secs: dict[str, str]) -> Errors:
     required = re.findall(r"`(\w+)`", re.search(r"Every file has (.*?); optional keys", intro, re.DOTALL).group(1))
     optional = re.findall(r"`(\w+)`", re.search(r"optional keys are (.*?),\s+listed in", intro, re.DOTALL).group(1))
     code = ast.parse((ROOT / "asymq" / "envs.py").read_text())
-    in_code = next(ast.literal_eval(n.value) for n in code.body if isinstance(n, ast.Assign)
-                   and any(getattr(t, "id", None) == "OPTIONAL_KEYS" for t in n.targets))
+    in_code = next(
+        ast.literal_eval(n.value)
+        for n in code.body
+        if isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "OPTIONAL_KEYS" for t in n.targets)
+    )
     if set(optional) != set(in_code):
         errors.append(f"asymq.envs.OPTIONAL_KEYS = {list(in_code)}, but 'Environments' lists {optional}")
     seen = set()
@@ -565,8 +604,10 @@ def check_environments(secs: dict[str, str]) -> Errors:
                         elif all(tagged):
                             part = next((v for v, files in tagged if name in files), None)
                         else:
-                            errors.append(f"{where}: `{key}` in the {row[0]} row: {', '.join(parts)} (one value, or "
-                                          f"one per named file)")
+                            errors.append(
+                                f"{where}: `{key}` in the {row[0]} row: {', '.join(parts)} (one value, or "
+                                f"one per named file)"
+                            )
                             continue
                         if key not in optional:
                             errors.append(f"{where}: `{key}` in 'other keys' is not one of the optional keys")
@@ -616,8 +657,15 @@ def check_presets(secs: dict[str, str]) -> Errors:
     return errors
 
 
-CHECKS = [check_run_settings, check_algorithms, check_losses, check_paper_temperatures, check_launchers,
-          check_environments, check_presets]
+CHECKS = [
+    check_run_settings,
+    check_algorithms,
+    check_losses,
+    check_paper_temperatures,
+    check_launchers,
+    check_environments,
+    check_presets,
+]
 
 
 @pytest.fixture(scope="module")
@@ -629,22 +677,35 @@ def page() -> dict[str, str]:
 def test_reference_matches_conf(check, page):
     errors = check(page)
     if errors:
-        pytest.fail("docs/reference.md disagrees with asymq/conf/ (the YAML is the truth):\n" + "\n".join(errors),
-                    pytrace=False)
+        pytest.fail(
+            "docs/reference.md disagrees with asymq/conf/ (the YAML is the truth):\n" + "\n".join(errors), pytrace=False
+        )
 
 
-@pytest.mark.parametrize("old, new, check, expect", [
-    ("| `bias.pairs` | 10000 |", "| `bias.pairs` | 1e5 |", check_run_settings, "`bias.pairs` = 10000"),
-    ("| `bias.envs` |", "| `bias.envz` |", check_run_settings, "`bias.envz`, which"),
-    ("| `log_every` | 1000 |", "| `log_everyone` | 1000 |", check_run_settings, "`log_every` has no row"),
-    ("| `noise_clip` | 0.0 | 0.5 |", "| `noise_clip` | 0.0 | 0.05 |", check_algorithms,
-     "td3.yaml (with its bases): `noise_clip`"),
-    ("| `n_step` | 1 | 3 | 1 |", "| `n_step` | 1 | 1 | 1 |", check_algorithms, "`families.atari.n_step` = 3"),
-    ("| `ebr_low`, `ebr_high` | 0.95, 0.98 |", "| `ebr_low`, `ebr_high` | 0.95, 0.97 |", check_losses, "`ebr_high`"),
-    ("Riverraid 100,", "Riverraid 10,", check_paper_temperatures, "dqn_smse_atari_riverraid"),
-    ("`mem_gb` 4", "`mem_gb` 8", check_launchers, "`mem_gb` = 4"),
-    ("`eval_epsilon` 0.005", "`eval_epsilon` 0.05", check_environments, "atari_breakout.yaml"),
-])
+@pytest.mark.parametrize(
+    "old, new, check, expect",
+    [
+        ("| `bias.pairs` | 10000 |", "| `bias.pairs` | 1e5 |", check_run_settings, "`bias.pairs` = 10000"),
+        ("| `bias.envs` |", "| `bias.envz` |", check_run_settings, "`bias.envz`, which"),
+        ("| `log_every` | 1000 |", "| `log_everyone` | 1000 |", check_run_settings, "`log_every` has no row"),
+        (
+            "| `noise_clip` | 0.0 | 0.5 |",
+            "| `noise_clip` | 0.0 | 0.05 |",
+            check_algorithms,
+            "td3.yaml (with its bases): `noise_clip`",
+        ),
+        ("| `n_step` | 1 | 3 | 1 |", "| `n_step` | 1 | 1 | 1 |", check_algorithms, "`families.atari.n_step` = 3"),
+        (
+            "| `ebr_low`, `ebr_high` | 0.95, 0.98 |",
+            "| `ebr_low`, `ebr_high` | 0.95, 0.97 |",
+            check_losses,
+            "`ebr_high`",
+        ),
+        ("Riverraid 100,", "Riverraid 10,", check_paper_temperatures, "dqn_smse_atari_riverraid"),
+        ("`mem_gb` 4", "`mem_gb` 8", check_launchers, "`mem_gb` = 4"),
+        ("`eval_epsilon` 0.005", "`eval_epsilon` 0.05", check_environments, "atari_breakout.yaml"),
+    ],
+)
 def test_a_wrong_page_fails(old, new, check, expect):
     """The checks see a wrong value, a key the YAML lacks and a key without a row."""
     text = PAGE.read_text()
@@ -653,20 +714,43 @@ def test_a_wrong_page_fails(old, new, check, expect):
     assert any(expect in e for e in errors), errors
 
 
-@pytest.mark.parametrize("yaml_value, page", [
-    (1000000, "1e6"), (1000000, "1,000,000"), (1000000, "1M"), (100000, "100k frames"), (3.0e-4, "3e-4"),
-    (-1, "−1 (hopper)"), (True, "True"), (True, "true"), (None, "None"), (None, "null"), ([256, 256], "[256, 256]"),
-    ([], "[]"), ("rmsprop", "RMSprop (centered)"), ("${env.total_steps}", "`env.total_steps`"),
-    ("${oc.select:env.mbpo_target_entropy,auto}", "`env.mbpo_target_entropy` where set, else auto"),
-    ("outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}_s${seed}", "`outputs/<date>/<time>_<algo>_s<seed>`"),
-])
+@pytest.mark.parametrize(
+    "yaml_value, page",
+    [
+        (1000000, "1e6"),
+        (1000000, "1,000,000"),
+        (1000000, "1M"),
+        (100000, "100k frames"),
+        (3.0e-4, "3e-4"),
+        (-1, "−1 (hopper)"),
+        (True, "True"),
+        (True, "true"),
+        (None, "None"),
+        (None, "null"),
+        ([256, 256], "[256, 256]"),
+        ([], "[]"),
+        ("rmsprop", "RMSprop (centered)"),
+        ("${env.total_steps}", "`env.total_steps`"),
+        ("${oc.select:env.mbpo_target_entropy,auto}", "`env.mbpo_target_entropy` where set, else auto"),
+        ("outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algo.name}_s${seed}", "`outputs/<date>/<time>_<algo>_s<seed>`"),
+    ],
+)
 def test_values_compare_as_written(yaml_value, page):
     assert agrees(yaml_value, page)
 
 
-@pytest.mark.parametrize("yaml_value, page", [
-    (1000000, "1e5"), (1, "True"), (0, "null"), (None, "—"), ([256, 256], "[256]"), ("${env.total_steps}", "1000000"),
-    ("${oc.select:env.mbpo_target_entropy,auto}", "`env.mbpo_target_entropy`, else -1"), ({"a": 1}, "1"),
-])
+@pytest.mark.parametrize(
+    "yaml_value, page",
+    [
+        (1000000, "1e5"),
+        (1, "True"),
+        (0, "null"),
+        (None, "—"),
+        ([256, 256], "[256]"),
+        ("${env.total_steps}", "1000000"),
+        ("${oc.select:env.mbpo_target_entropy,auto}", "`env.mbpo_target_entropy`, else -1"),
+        ({"a": 1}, "1"),
+    ],
+)
 def test_different_values_differ(yaml_value, page):
     assert not agrees(yaml_value, page)

@@ -1,6 +1,7 @@
 """Resuming through the real checkpoint path: a run stopped by SIGTERM between two train.csv rows
 and trained on with the same call. The episode the stop cut short ends there for n-step returns,
 and the first train.csv row after the resume summarises its whole interval."""
+
 from __future__ import annotations
 
 import math
@@ -71,8 +72,11 @@ def row_of(records, members, columns):
     rows = []
     for e in range(members):
         eps = np.array(interval.episodes[e], dtype=float).reshape(-1, 2)
-        row = {"episodes": len(eps), "episode_return": float(eps[:, 0].mean()) if len(eps) else math.nan,
-               "episode_length": float(eps[:, 1].mean()) if len(eps) else math.nan}
+        row = {
+            "episodes": len(eps),
+            "episode_return": float(eps[:, 0].mean()) if len(eps) else math.nan,
+            "episode_length": float(eps[:, 1].mean()) if len(eps) else math.nan,
+        }
         rows.append({**row, **{c: float(means[c][e]) for c in columns if c in means}})
     return rows
 
@@ -84,7 +88,8 @@ def between(records, start, stop):
 def same(records_a, records_b):
     return len(records_a) == len(records_b) and all(
         ta == tb and ka == kb and (xa == xb if ka == "episode" else all(torch.equal(xa[k], xb[k]) for k in xa))
-        for (ta, ka, xa), (tb, kb, xb) in zip(records_a, records_b))
+        for (ta, ka, xa), (tb, kb, xb) in zip(records_a, records_b)
+    )
 
 
 def copy_run(run_dir, to, as_older_asymq):
@@ -101,7 +106,7 @@ def test_first_row_after_a_resume_is_the_whole_interval(tmp_path, monkeypatch):
     metric means of all of (150, 300], those before the stop (the uninterrupted run's: the runs are
     one until then) and those after; the other rows are those of the resume without the interval.
     An old checkpoint, without the interval, resumes as before: that row covers (250, 300] only,
-    and so do a population's where one member's is old. (Unfixed, the first is the second.)"""
+    and so do a population's where one member's is old."""
     cfgs = [short_cfg(f"seed={s}", LOG) for s in (1, 2)]
     whole = train_recorded(cfgs, [tmp_path / "whole0", tmp_path / "whole1"], monkeypatch)
     stopped = [tmp_path / "stopped0", tmp_path / "stopped1"]
@@ -124,8 +129,14 @@ def test_first_row_after_a_resume_is_the_whole_interval(tmp_path, monkeypatch):
         want_old = row_of(between(after, STOP, 300), 2, columns)[e]
         assert want["episodes"] == 1 and want_old["episodes"] == 0  # the episode that ended at 200
         for got, expected in ((rows, want), (rows_old, want_old)):
-            pd.testing.assert_series_equal(got.loc[300, list(expected)], pd.Series(expected, name=300),
-                                           check_dtype=False, check_index_type=False, rtol=0, atol=0)
+            pd.testing.assert_series_equal(
+                got.loc[300, list(expected)],
+                pd.Series(expected, name=300),
+                check_dtype=False,
+                check_index_type=False,
+                rtol=0,
+                atol=0,
+            )
         pd.testing.assert_frame_equal(rows.drop(index=300)[columns], rows_old.drop(index=300)[columns])
         pd.testing.assert_frame_equal(pd.read_csv(mixed[e] / "train.csv")[columns], rows_old.reset_index()[columns])
 
@@ -133,8 +144,8 @@ def test_first_row_after_a_resume_is_the_whole_interval(tmp_path, monkeypatch):
 def test_n_step_returns_stop_where_the_resume_cut_the_episode(tmp_run, monkeypatch):
     """n = 3 through the checkpoint: the episode under way at the stop (50 steps in; Pendulum's
     are 200 long) ends there as truncated. Its last transitions sum the rewards up to the stop and
-    bootstrap from its last stored observation; the next episode's sum as usual. (Unfixed, they
-    ran on into the next episode: reward, discount γ³ and observation of its first steps.)"""
+    bootstrap from its last stored observation, not from the next episode's first steps; the next
+    episode's sums as usual."""
     cfg = short_cfg("algo.n_step=3")
     train_recorded([cfg], [tmp_run], monkeypatch, stop_at=STOP)
     cut, _, in_episode = checkpoint.load(tmp_run / checkpoint.FILE)["buffer"]["streams"][0]["counters"].tolist()
@@ -155,7 +166,8 @@ def test_n_step_returns_stop_where_the_resume_cut_the_episode(tmp_run, monkeypat
     for row in [cut - 10, cut - 3, cut - 2, cut - 1, cut + 1, cut + 2, cut + 10]:
         k = min(3, cut - row) if row < cut else 3  # steps summed: to the cut, or the full 3
         i = drawn[tuple(obs[row].tolist())]
-        assert float(batch.reward[0, i]) == pytest.approx(sum(gamma**j * float(reward[row + j]) for j in range(k)), rel=1e-6)
+        assert float(batch.reward[0, i]) == pytest.approx(
+            sum(gamma**j * float(reward[row + j]) for j in range(k)), rel=1e-6
+        )
         assert float(batch.discount[0, i]) == pytest.approx(gamma**k, rel=1e-6)
         assert torch.equal(batch.next_obs[0, i], obs[row + k])
-

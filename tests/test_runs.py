@@ -1,5 +1,6 @@
 """Tier 2: real short runs on Pendulum-v1 (in-process): every algo × loss, learning, files,
 reproducibility, population independence, divergence, checkpoint and resume."""
+
 from __future__ import annotations
 
 import math
@@ -22,6 +23,14 @@ ALGOS = ["ddpg", "td3", "sac_s", "sac_d"]
 LOSSES = ["mse", "smse", "smse_star", "l1", "l2"]
 
 
+def fast_if(keep, values):
+    """``values`` as parameters, those for which ``keep`` is false marked slow: the fast tier trains
+    one run (DDPG+SMSE) and checks every file of it; the full tier, every algo and loss."""
+    return [
+        v if keep(v) else pytest.param(*(v if isinstance(v, tuple) else (v,)), marks=pytest.mark.slow) for v in values
+    ]
+
+
 @pytest.fixture(scope="session")
 def finished(tmp_path_factory):
     """``finished(algo, loss)``: the run dir of a short Pendulum run of that pair, trained once per
@@ -34,11 +43,13 @@ def finished(tmp_path_factory):
             [final] = train(population([short_cfg(f"algo={algo}", f"loss={loss}")], [d]))
             runs[algo, loss] = d, final
         return runs[algo, loss]
+
     return run
 
 
-@pytest.mark.parametrize("loss", LOSSES)
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize(
+    "algo, loss", fast_if(lambda p: p == ("ddpg", "smse"), [(a, loss) for a in ALGOS for loss in LOSSES])
+)
 def test_every_algo_and_loss_finishes_with_its_files(algo, loss, finished):
     run, final = finished(algo, loss)
     s = summary(run)
@@ -48,58 +59,71 @@ def test_every_algo_and_loss_finishes_with_its_files(algo, loss, finished):
     assert not (run / checkpoint.FILE).exists()  # dropped once the run finished
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", fast_if(lambda a: a == "ddpg", ALGOS))
 def test_train_csv_has_a_row_every_log_every_with_finite_metrics(algo, finished):
     df = pd.read_csv(finished(algo, "smse")[0] / "train.csv")
     assert list(df.step) == [100, 200, 300, 400, 500] and set(TRAIN_COLUMNS) <= set(df.columns)
     last = df.iloc[-1]
-    assert [c for c in ("critic_loss", "actor_loss", "q_mean", "ebr", "w_min", "w_max", "sps")
-            if not math.isfinite(last[c])] == []
+    assert [
+        c for c in ("critic_loss", "actor_loss", "q_mean", "ebr", "w_min", "w_max", "sps") if not math.isfinite(last[c])
+    ] == []
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", fast_if(lambda a: a == "ddpg", ALGOS))
 def test_train_csv_counts_the_episodes_that_ended(algo, finished):
     df = pd.read_csv(finished(algo, "smse")[0] / "train.csv")
     assert df.episode_return.notna().sum() >= 2 and (df.episode_length.dropna() == 200).all()  # Pendulum: 200 steps
 
 
-@pytest.mark.parametrize("loss, T", [("mse", math.inf), ("smse", 10.0), ("l1", 10.0), ("l2", 1.5)])
+@pytest.mark.parametrize(
+    "loss, T", fast_if(lambda p: p[0] == "smse", [("mse", math.inf), ("smse", 10.0), ("l1", 10.0), ("l2", 1.5)])
+)
 def test_temperature_column_is_the_losss_fixed_T(loss, T, finished):
     assert (pd.read_csv(finished("ddpg", loss)[0] / "train.csv")["T"].iloc[2:] == T).all()
 
 
+@pytest.mark.slow
 def test_smse_star_moves_T_by_factors_of_its_multiplier(finished):
     T = pd.read_csv(finished("ddpg", "smse_star")[0] / "train.csv")["T"].iloc[2:]
     steps = np.log(T / 10.0) / np.log(1.01)  # from its initial 10, by 1.01 per update
     assert not (T == 10.0).all() and np.allclose(steps, np.round(steps), atol=1e-2)
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", fast_if(lambda a: a == "ddpg", ALGOS))
 def test_eval_csv_has_a_row_every_eval_every(algo, finished):
     ev = pd.read_csv(finished(algo, "smse")[0] / "eval.csv")
     assert list(ev.columns) == list(EVAL_COLUMNS) and list(ev.step) == [250, 500]
 
 
-@pytest.mark.parametrize("algo", ALGOS)
+@pytest.mark.parametrize("algo", fast_if(lambda a: a == "ddpg", ALGOS))
 def test_model_holds_one_member(algo, finished):
     model = torch.load(finished(algo, "smse")[0] / "model.pt", weights_only=True)
     assert all(v.shape[0] == 1 for v in model.values() if v.dim())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo, steps", [("ddpg", 9000), ("td3", 9000), ("sac_s", 8000)])
 def test_learns_pendulum(algo, steps, tmp_run):
     """Each family learns Pendulum-v1 to above −400 (random policy: about −1200) within the budget,
     with 64-64 networks (SMALL_NETS), learning_starts 1000 and SMSE at T=10: its best evaluation
-    (every 1000 steps, 5 episodes) passes the bar. (Single evaluations are noisy: TD3 went −304,
-    −1256, −182 at 7k, 8k, 9k steps on seed 1.) On the AMD EPYC VM seeds 1-3 of each passed; the
-    closest was DDPG seed 2, −399 at 9k (seed 1, the test's: −336 at 7k)."""
-    cfg = short_cfg(f"algo={algo}", "loss=smse", f"total_steps={steps}", "algo.learning_starts=1000",
-                    "eval_every=1000", "eval_episodes=5", "log_every=1000")
+    (every 1000 steps, 5 episodes) passes the bar; the best, since single evaluations are noisy (TD3
+    seed 1 scores −304, −1256, −182 at 7k, 8k, 9k steps). On the AMD EPYC VM seeds 1-3 of each pass;
+    the closest is DDPG seed 2, −399 at 9k (seed 1, the test's: −336 at 7k)."""
+    cfg = short_cfg(
+        f"algo={algo}",
+        "loss=smse",
+        f"total_steps={steps}",
+        "algo.learning_starts=1000",
+        "eval_every=1000",
+        "eval_episodes=5",
+        "log_every=1000",
+    )
     train(population([cfg], [tmp_run]))
     best = summary(tmp_run)["best_eval_return"]
     assert best > -400, f"{algo} reached only {best:.0f}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo, loss", [("td3", "smse"), ("sac_s", "smse_star")])
 def test_same_seed_same_csv(algo, loss, tmp_path):
     runs = [tmp_path / "a", tmp_path / "b"]
@@ -112,6 +136,7 @@ def test_same_seed_same_csv(algo, loss, tmp_path):
     assert not without_timing(other / "train.csv").equals(without_timing(runs[0] / "train.csv"))
 
 
+@pytest.mark.slow
 def test_population_member_matches_lone_run(tmp_path):
     """Members differing in seed and loss parameters train as one population; each matches its lone
     run. The batched matmuls run the same kernel per member on CPU, so the match is exact."""
@@ -128,14 +153,17 @@ def test_population_member_matches_lone_run(tmp_path):
     assert summary(pop_dirs[0])["members"] == 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
 def test_mixed_loss_population_members_match_lone_runs(precision, tmp_path):
     """One population of five losses (a Table-1 row): each member's files equal its lone run's, bit
     for bit, at fp32 and at bf16 (the bf16 batched matmuls also run one kernel per member on CPU),
     and SMSE*'s T, EBR and the loss columns are its own, over 100 updates (cheap where bf16 is emulated)."""
     losses = ["mse", "smse", "smse_star", "l1", "l2"]
-    cfgs = [short_cfg("algo=ddpg", f"loss={loss}", f"seed={i + 1}", f"precision={precision}", "total_steps=300")
-            for i, loss in enumerate(losses)]
+    cfgs = [
+        short_cfg("algo=ddpg", f"loss={loss}", f"seed={i + 1}", f"precision={precision}", "total_steps=300")
+        for i, loss in enumerate(losses)
+    ]
     pop_dirs = [tmp_path / f"pop_{loss}" for loss in losses]
     results = train(population(cfgs, pop_dirs))
     for i in (0, 2, 3):
@@ -143,19 +171,23 @@ def test_mixed_loss_population_members_match_lone_runs(precision, tmp_path):
         [lone_result] = train(population([cfgs[i]], [lone]))
         assert results[i] == lone_result
         for name in ("train.csv", "eval.csv"):
-            pd.testing.assert_frame_equal(without_timing(pop_dirs[i] / name), without_timing(lone / name),
-                                          rtol=0, atol=0)
+            pd.testing.assert_frame_equal(
+                without_timing(pop_dirs[i] / name), without_timing(lone / name), rtol=0, atol=0
+            )
     T = [pd.read_csv(d / "train.csv")["T"].iloc[-1] for d in pop_dirs]
     assert T[0] == math.inf and T[1] == 10 and T[2] != 10 and T[4] == 1.5
     assert summary(pop_dirs[0])["members"] == 5 and summary(pop_dirs[0])["precision"] == precision
 
 
+@pytest.mark.slow
 def test_mixed_loss_member_resumes_alone(tmp_path, monkeypatch):
     """A mixed population's member checkpoints hold each member's own loss state as its lone run
     would (SMSE*'s T and update count; nothing for MSE), so each member resumes alone, to the
     numbers of a lone run interrupted at the same step."""
-    cfgs = [short_cfg("algo=ddpg", loss, f"seed={i + 1}", "checkpoint_every=300", "total_steps=600")
-            for i, loss in enumerate(["loss=mse", "loss=smse_star"])]
+    cfgs = [
+        short_cfg("algo=ddpg", loss, f"seed={i + 1}", "checkpoint_every=300", "total_steps=600")
+        for i, loss in enumerate(["loss=mse", "loss=smse_star"])
+    ]
     original_save = Trainer.save_checkpoint
 
     def save_then_crash(self):
@@ -183,6 +215,7 @@ def test_population_rejects_runs_of_another_shape(tmp_path):
         train(population([short_cfg("algo=ddpg"), short_cfg("algo=td3")], [tmp_path / "a", tmp_path / "b"]))
 
 
+@pytest.mark.slow
 def test_divergent_member_fails_alone(tmp_path):
     """T so small that -td/T overflows: that member's loss is NaN at its first update."""
     cfgs = [short_cfg("seed=1", "loss.T=3"), short_cfg("seed=2", "loss.T=1e-45", "loss.clip=null")]
@@ -225,8 +258,7 @@ def test_checkpoint_holds_everything_and_resume_continues(tmp_run, monkeypatch):
 
     def load_and_look(self, states):
         original_load(self, states)
-        loaded.update(step=self.step, agent=self.agent.member_checkpoint(0),
-                      credit=self.credit)
+        loaded.update(step=self.step, agent=self.agent.member_checkpoint(0), credit=self.credit)
 
     monkeypatch.setattr(Trainer, "load_checkpoints", load_and_look)
     [final] = train(population([cfg], [tmp_run]))
@@ -296,11 +328,14 @@ def _save_and_crash(original):
     def wrapped(self):
         original(self)
         raise Crash
+
     return wrapped
 
 
+@pytest.mark.slow
 def test_a_run_dir_in_use_is_refused(tmp_run):
     from asymq.rundir import lock_run_dir
+
     held = lock_run_dir(tmp_run)
     with pytest.raises(ConfigError, match="another process is training in"):
         train(population([short_cfg()], [tmp_run]))
@@ -309,10 +344,13 @@ def test_a_run_dir_in_use_is_refused(tmp_run):
     assert summary(tmp_run)["status"] == "finished"
 
 
+@pytest.mark.slow
 def test_restart_without_checkpoint_keeps_other_settings_records(tmp_run, monkeypatch):
     """Killed before its first checkpoint: the same command starts over, another one is refused."""
+
     def crash(self):
         raise Crash
+
     monkeypatch.setattr(Trainer, "_finish", crash)
     with pytest.raises(Crash):
         train(population([short_cfg()], [tmp_run]))

@@ -1,5 +1,6 @@
 """The trainer's named schedules and the seams its components use (asymq/schedule.py,
 asymq/components.py, bias.Measured)."""
+
 from __future__ import annotations
 
 import inspect
@@ -17,7 +18,9 @@ def test_every_steps_is_due_once_per_multiple_passed_and_at_the_last_step(stride
     total = 100 if stride != 3 else 99
     every = EverySteps(25, stride, total)
     due = [s for s in range(stride, total + 1, stride) if every(s)]
-    assert [s // 25 for s in due[:-1]] == list(range(1, len(due)))  # each multiple of 25 once, on the step that passes it
+    assert [s // 25 for s in due[:-1]] == list(
+        range(1, len(due))
+    )  # each multiple of 25 once, on the step that passes it
     assert due[-1] == total and all(s - stride < (s // 25) * 25 <= s for s in due[:-1])
 
 
@@ -40,7 +43,17 @@ def test_agents_have_what_the_bias_measurement_needs(algo):
     """Every member of the bias.Measured protocol exists on the agent classes (the oracle of
     tests/test_bias.py subclasses the protocol)."""
     a = agent(algo)
-    wanted = set(Measured.__annotations__) | {n for n, v in vars(Measured).items() if inspect.isfunction(v) and not n.startswith("_")}
-    assert wanted == {"device", "discrete", "gamma", "stochastic_policy", "eval_epsilon", "greedy",
-                      "value_policy", "critic_values"}
+    wanted = set(Measured.__annotations__) | {
+        n for n, v in vars(Measured).items() if inspect.isfunction(v) and not n.startswith("_")
+    }
+    assert wanted == {
+        "device",
+        "discrete",
+        "gamma",
+        "stochastic_policy",
+        "eval_epsilon",
+        "greedy",
+        "value_policy",
+        "critic_values",
+    }
     assert [n for n in wanted if not hasattr(a, n)] == []

@@ -3,6 +3,7 @@ launcher=slurm, a requeue that resumes in place, a scancel that a relaunch compl
 
 Skipped with a reason where SLURM cannot start, unless ASYMQ_REQUIRE_SLURM=1 (set by .ci/run),
 where that is a failure."""
+
 from __future__ import annotations
 
 import os
@@ -17,21 +18,31 @@ import pytest
 from conftest import SMALL_NETS, summary
 
 ROOT = Path(__file__).parents[1]
-pytestmark = pytest.mark.xdist_group("slurm")  # one worker owns the cluster
+pytestmark = [pytest.mark.xdist_group("slurm"), pytest.mark.slow]  # one worker owns the cluster
 SHORT = ["debug=tiny", SMALL_NETS, "algo.learning_starts=300", "eval_every=1000", "eval_episodes=1"]
 
 
 def sweep(sweep_dir: Path, *overrides: str) -> subprocess.Popen:
     env = {**os.environ, "WANDB_MODE": "disabled"}
-    return subprocess.Popen([sys.executable, "-m", "asymq", "-m", f"hydra.sweep.dir={sweep_dir}", "launcher=slurm",
-                             *SHORT, *overrides], cwd=sweep_dir.parent, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "asymq", "-m", f"hydra.sweep.dir={sweep_dir}", "launcher=slurm", *SHORT, *overrides],
+        cwd=sweep_dir.parent,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def run_dirs(sweep_dir: Path) -> dict[str, Path]:
     """Run directories by their seed=... part."""
-    return {kv: p for p in sweep_dir.iterdir() if p.is_dir() and not p.name.startswith(".")
-            for kv in p.name.split(",") if kv.startswith("seed=")}
+    return {
+        kv: p
+        for p in sweep_dir.iterdir()
+        if p.is_dir() and not p.name.startswith(".")
+        for kv in p.name.split(",")
+        if kv.startswith("seed=")
+    }
 
 
 def wait_for(predicate, timeout: float, what: str) -> None:
@@ -73,8 +84,9 @@ def test_requeued_job_resumes_in_its_directory(slurm, tmp_path):
     job = summary(run)["slurm_job_id"]
     subprocess.run(["scontrol", "requeue", job], check=True)
     wait_for(lambda: summary(run)["status"] == "interrupted", 60, "the job to stop")
-    state = lambda: subprocess.run(["squeue", "-h", "-j", job, "-o", "%T"], capture_output=True,
-                                   text=True).stdout.strip()
+    state = lambda: subprocess.run(
+        ["squeue", "-h", "-j", job, "-o", "%T"], capture_output=True, text=True
+    ).stdout.strip()
     wait_for(lambda: state() == "PENDING", 60, "SLURM to requeue the job")
     subprocess.run(["scontrol", "update", f"JobId={job}", "StartTime=now"], check=True)  # skip the requeue delay
     out, _ = proc.communicate(timeout=600)

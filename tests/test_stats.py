@@ -1,6 +1,7 @@
 """The verdict statistics (asymq/report/stats.py): Welch's interval holds its coverage at 5 seeds,
 the equivalence test decides each of its four verdicts as hand computation says, and the three
 per-run metrics read the right evaluations."""
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -49,13 +50,16 @@ def test_welch_by_hand():
 REF = np.array([3000, 3100, 3200, 3300, 3400.0])  # mean 3200, std 158: margin ±320
 
 
-@pytest.mark.parametrize("shift, spread, ref_spread, expected", [
-    (0, 1, 1, "equivalent to TD3 within the margin"),       # 90% interval ±186: inside ±320
-    (-200, 0.1, 0.1, "equivalent to TD3 within the margin, though below TD3"),  # 90%: [−219, −181]
-    (-900, 1, 1, "below TD3: the 95% interval excludes 0"),
-    (900, 1, 1, "above TD3: the 95% interval excludes 0"),
-    (0, 8, 1, "not shown equivalent"),                       # the same mean, 8× the spread
-])
+@pytest.mark.parametrize(
+    "shift, spread, ref_spread, expected",
+    [
+        (0, 1, 1, "equivalent to TD3 within the margin"),  # 90% interval ±186: inside ±320
+        (-200, 0.1, 0.1, "equivalent to TD3 within the margin, though below TD3"),  # 90%: [−219, −181]
+        (-900, 1, 1, "below TD3: the 95% interval excludes 0"),
+        (900, 1, 1, "above TD3: the 95% interval excludes 0"),
+        (0, 8, 1, "not shown equivalent"),  # the same mean, 8× the spread
+    ],
+)
 def test_tost_verdicts(shift, spread, ref_spread, expected):
     a = REF.mean() + ref_spread * (REF - REF.mean())
     b = REF.mean() + spread * (REF - REF.mean()) + shift

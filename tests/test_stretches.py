@@ -1,4 +1,5 @@
 """asymq/report/stretches.py on synthetic train.csv frames and summaries, and the Recorder's previous_step."""
+
 import pandas as pd
 import pytest
 
@@ -23,8 +24,11 @@ def summary(*resumes: dict) -> dict:
 def test_a_run_without_a_resume_has_no_stretch_and_no_stall():
     train = frame()
     assert lost_stretches(train, summary()) == [] and stalls(train, summary()) == []
-    assert wall_split(train, summary()) == {"trained_s": pytest.approx(train.time.iloc[-1]), "retrained_s": 0,
-                                            "stalled_s": 0}
+    assert wall_split(train, summary()) == {
+        "trained_s": pytest.approx(train.time.iloc[-1]),
+        "retrained_s": 0,
+        "stalled_s": 0,
+    }
 
 
 def test_a_sigterm_resume_loses_nothing():
@@ -87,6 +91,7 @@ def test_a_resume_records_the_furthest_step_of_the_previous_summary(tmp_path):
     """Trained to 3000 (summary written at the evaluation), checkpointed at 2000, killed: the
     resume from 2000 records previous_step 3000, an exact stretch. A SIGTERM checkpoint records
     its own step: nothing lost."""
+
     def recorder(step: int) -> Recorder:
         return Recorder(tmp_path, {"members": 1}, (), step, {"mode": "disabled"}, "g", {})
 

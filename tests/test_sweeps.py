@@ -1,5 +1,6 @@
 """The paper's sweep presets: every one composes into the runs it promises (a new preset without a
 line here fails), the union sweeper, and a preset run end to end with Hydra's basic launcher."""
+
 from __future__ import annotations
 
 import json
@@ -42,7 +43,12 @@ def test_every_preset_is_tested_here():
     assert sorted(p.stem for p in (CONF_DIR / "sweep").glob("*.yaml")) == sorted(PRESETS)
 
 
-@pytest.mark.parametrize("name", sorted(PRESETS))
+FAST_PRESETS = ("fig8_clip", "fig9_multiplier")  # the fast tier composes the two small presets; the full tier, all
+
+
+@pytest.mark.parametrize(
+    "name", [n if n in FAST_PRESETS else pytest.param(n, marks=pytest.mark.slow) for n in sorted(PRESETS)]
+)
 def test_preset_composes_into_its_runs(name):
     count, temperatures = PRESETS[name]
     jobs = jobs_of(name)
@@ -63,8 +69,17 @@ def test_preset_composes_into_its_runs(name):
 def test_table1_holds_the_nine_methods_and_five_seeds():
     jobs = jobs_of("table1")
     methods = {(dict(o.split("=") for o in j)["algo"], dict(o.split("=") for o in j)["loss"]) for j in jobs}
-    assert methods == {("ddpg", "mse"), ("td3", "mse"), ("sac_d", "mse"), ("sac_s", "mse"), ("ddpg", "smse"),
-                       ("sac_s", "smse"), ("ddpg", "smse_star"), ("ddpg", "l1"), ("ddpg", "l2")}
+    assert methods == {
+        ("ddpg", "mse"),
+        ("td3", "mse"),
+        ("sac_d", "mse"),
+        ("sac_s", "mse"),
+        ("ddpg", "smse"),
+        ("sac_s", "smse"),
+        ("ddpg", "smse_star"),
+        ("ddpg", "l1"),
+        ("ddpg", "l2"),
+    }
     assert {dict(o.split("=") for o in j)["seed"] for j in jobs} == {"1", "2", "3", "4", "5"}
 
 
@@ -72,7 +87,11 @@ def test_command_line_wins_over_the_preset_and_duplicates_run_once():
     assert len(jobs_of("table1", "seed=1")) == 54
     assert len(jobs_of("table1", "seed=1", "env=ant")) == 9
     assert expand({"seed": "1,2"}, [{"algo": "ddpg"}, {"algo": "ddpg,td3"}], []) == [
-        ["seed=1", "algo=ddpg"], ["seed=2", "algo=ddpg"], ["seed=1", "algo=td3"], ["seed=2", "algo=td3"]]
+        ["seed=1", "algo=ddpg"],
+        ["seed=2", "algo=ddpg"],
+        ["seed=1", "algo=td3"],
+        ["seed=2", "algo=td3"],
+    ]
 
 
 def test_wandb_group_is_everything_but_the_seed():
@@ -83,6 +102,7 @@ def test_wandb_group_is_everything_but_the_seed():
     assert wandb_group(compose(["loss.T=5"]), ["loss.T=5"]) != wandb_group(compose(), [])
 
 
+@pytest.mark.slow
 def test_a_preset_runs_and_a_relaunch_completes_only_unfinished_runs(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["sweep=fig8_clip", f"hydra.sweep.dir={sweep}", "seed=1", *SHORT, SMALL_NETS]
@@ -103,6 +123,7 @@ def test_a_preset_runs_and_a_relaunch_completes_only_unfinished_runs(tmp_path):
     assert all((r / "train.csv").read_bytes() == b for r, b in kept.items())
 
 
+@pytest.mark.slow
 def test_a_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     """T so small that −td/T overflows: that job's critic loss is NaN at its first update."""
     sweep = tmp_path / "sweep"
