@@ -75,6 +75,27 @@ def results(tmp_path) -> Path:
     return tmp_path / "results"
 
 
+def test_a_table1_cell_of_one_seed_has_no_std(results, tmp_path):
+    """One finished seed has no spread: its Table 1 cell is the return and its seed count, never "± nan"."""
+    d = write_run(
+        results / "stage5" / "smse_s1",
+        algo="ddpg",
+        loss="smse",
+        env="ant",
+        env_id="Ant-v4",
+        seed=1,
+        final=4532.0,
+        T=20.0,
+    )
+    as_campaign_run(d)
+    page = tmp_path / "docs" / "results.md"
+    assert report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)]) == 0
+    table1 = page.read_text().split("## Table 1")[1].split("\n## ")[0]
+    row = next(line for line in table1.splitlines() if line.startswith("| Ant-v4 (×10³) |"))
+    assert "| 4.53 [T=20, 1 seed] (paper 5.66 ± 0.25) |" in row
+    assert "nan" not in table1
+
+
 def test_the_page_holds_hand_computed_cells_the_paper_and_a_verdict(results, tmp_path):
     page = tmp_path / "docs" / "results.md"
     assert report_main([str(results), "--out", str(tmp_path / "docs" / "results"), "--page", str(page)]) == 0

@@ -275,7 +275,7 @@ def fig_bias(runs: Runs, out: Path) -> Result:
         what = next(iter(per.values())) if same else "seeds × pairs per line in the legend"
         ax.set(
             title=f"{env_id}: estimation bias Q_pred − Q_true (each seed's mean over its pairs)\n"
-            f"{what}; {band_text(n)}",
+            f"{what}\n{band_text(n)}",  # three lines: two overrun the axes' width
             ylabel="bias",
         )
         ax2.set(

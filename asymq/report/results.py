@@ -215,10 +215,9 @@ def table1_layout(table: pd.DataFrame) -> tuple[list[str], list[list[str]], list
                 )
                 if w
             ]
+            spread = "" if math.isnan(a["std"]) else f" ± {a['std'] / scale:.2f}"  # one seed: no std
             cells.append(
-                f"{a['mean'] / scale:.2f} ± {a['std'] / scale:.2f}"
-                + (f" [{', '.join(which)}]" if which else "")
-                + f" ({paper})"
+                f"{a['mean'] / scale:.2f}{spread}" + (f" [{', '.join(which)}]" if which else "") + f" ({paper})"
             )
             if len(arms) > 1:
                 notes.append(f"{env_id} {m['label']}: {a.method} of {', '.join(arms.method)}")
