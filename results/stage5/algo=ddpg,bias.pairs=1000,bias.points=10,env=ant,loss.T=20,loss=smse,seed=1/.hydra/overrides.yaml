@@ -1,0 +1,9 @@
+- env=ant
+- algo=ddpg
+- loss=smse
+- loss.T=20
+- seed=1
+- bias.points=10
+- bias.pairs=1000
+- campaign=stage5
+- threads=1

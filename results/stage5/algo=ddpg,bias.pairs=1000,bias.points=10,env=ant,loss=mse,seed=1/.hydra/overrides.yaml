@@ -1,0 +1,8 @@
+- env=ant
+- algo=ddpg
+- loss=mse
+- seed=1
+- bias.points=10
+- bias.pairs=1000
+- campaign=stage5
+- threads=1
