@@ -490,3 +490,22 @@ def test_a_lost_stretch_and_a_metric_that_points_the_other_way_are_on_the_page(r
         "- Hopper-v4, ddpg+smse(T=3) − ddpg+mse: the final return's interval lies above 0 (1700 [1293, 2107]), "
         f"but for the mean over all evaluations it lies below 0 ({auc.diff:.0f} [{auc.lo:.0f}, {auc.hi:.0f}])."
     ) in text
+
+
+def test_a_ddpg_arm_without_a_finished_td3_arm_says_whether_one_is_planned():
+    """ "Not set against TD3" tells an arm whose TD3 arm is still training (planned, none finished)
+    from one with no TD3 arm of its precision at all."""
+    import pandas as pd
+
+    from asymq.report.results import unmatched_ddpg
+
+    arms = [("ant", "Ant-v4", "ddpg+smse(T=20)"), ("hopper", "Hopper-v4", "ddpg+smse(T=3)")]
+    table = pd.DataFrame(
+        [dict(env=e, env_id=i, algo="ddpg", loss="smse", precision="fp32", method=m) for e, i, m in arms]
+    )
+    planned = {("ant", "td3", "mse", "fp32"): 5, ("hopper", "td3", "mse", "bf16"): 5}
+    assert unmatched_ddpg(table, planned) == (
+        "Their TD3 arm still training, so not set against one yet: Ant-v4 ddpg+smse(T=20). "
+        "Without a TD3 arm at their precision, so not set against one: Hopper-v4 ddpg+smse(T=3)."
+    )
+    assert unmatched_ddpg(table.iloc[:0], planned) == ""

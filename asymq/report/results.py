@@ -445,14 +445,18 @@ def precision_checks(table: pd.DataFrame, planned: Planned | None = None) -> lis
     return out
 
 
-def unmatched_ddpg(table: pd.DataFrame) -> str:
-    """A sentence naming the DDPG arms with an asymmetric loss that have no TD3 arm at their precision."""
-    left = [
-        f"{a.env_id} {a.method}"
-        for _, a in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows()
-        if _base(table, a, "td3") is None
-    ]
-    return f"Without a TD3 arm at their precision, so not set against one: {', '.join(left)}." if left else ""
+def unmatched_ddpg(table: pd.DataFrame, planned: Planned | None = None) -> str:
+    """A sentence naming the DDPG arms with an asymmetric loss that have no finished TD3 arm at their
+    precision: those whose TD3 arm the campaign plans (``planned``) apart from those with none planned."""
+    planned = planned or {}
+    due, none = [], []
+    for _, a in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows():
+        if _base(table, a, "td3") is None:
+            (due if planned.get((a.env, "td3", "mse", a.precision)) else none).append(f"{a.env_id} {a.method}")
+    return " ".join(
+        [f"Their TD3 arm still training, so not set against one yet: {', '.join(due)}." if due else ""]
+        + [f"Without a TD3 arm at their precision, so not set against one: {', '.join(none)}." if none else ""]
+    ).strip()
 
 
 def untested_bf16(table: pd.DataFrame) -> str:
@@ -895,7 +899,11 @@ def write_page(results: Path, page: Path, report_dir: Path) -> Path:
                 for m in matches
             ]
             lines += block(
-                "one_critic", table=table_md(header, rows), level=level, margin=margin, unmatched=unmatched_ddpg(table)
+                "one_critic",
+                table=table_md(header, rows),
+                level=level,
+                margin=margin,
+                unmatched=unmatched_ddpg(table, planned),
             )
         every = comps + matches + checks
         judged = [c for c in every if c["n"] >= MIN_SEEDS_FOR_INTERVAL]
