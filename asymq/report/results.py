@@ -453,10 +453,11 @@ def unmatched_ddpg(table: pd.DataFrame, planned: Planned | None = None) -> str:
     for _, a in table[(table.algo == "ddpg") & (table.loss != "mse")].iterrows():
         if _base(table, a, "td3") is None:
             (due if planned.get((a.env, "td3", "mse", a.precision)) else none).append(f"{a.env_id} {a.method}")
-    return " ".join(
-        [f"Their TD3 arm still training, so not set against one yet: {', '.join(due)}." if due else ""]
-        + [f"Without a TD3 arm at their precision, so not set against one: {', '.join(none)}." if none else ""]
-    ).strip()
+    sentences = [
+        (due, "Their TD3 arm still training, so not set against one yet"),
+        (none, "Without a TD3 arm at their precision, so not set against one"),
+    ]
+    return " ".join(f"{text}: {', '.join(arms)}." for arms, text in sentences if arms)
 
 
 def untested_bf16(table: pd.DataFrame) -> str:
